@@ -50,19 +50,6 @@ def test_first_three_modes_meet_targets(body):
     assert 20.0 <= eig[-1] <= 32.0  # 17 modes reach about 25 Hz
 
 
-def test_bending_node_lies_over_bogie_1(body):
-    """Seed Bild 10.27: over bogie 1 (driver's cab end) on the centre line the first vertical
-    bending contributes practically nothing to the floor acceleration, over bogie 2 clearly.
-    The end car's cab and coupler masses pull the front node of the bending mode onto the
-    bogie-1 pivot; a symmetric car would have equal amplitudes over both bogies."""
-    j = body.labels.index("vertical bending")
-    z = {name: body.Phi[body.node_index(body.node_sets[f"floor:{name}"])[0], 2, j]
-         for name in ("bogie1_centre", "mid_centre", "bogie2_centre")}
-    assert abs(z["bogie1_centre"]) < 0.1 * abs(z["mid_centre"]), z
-    assert abs(z["bogie2_centre"]) > 3.0 * abs(z["bogie1_centre"]), z
-    assert abs(z["bogie2_centre"]) > 0.15 * abs(z["mid_centre"]), z
-
-
 def test_reduced_matches_full_fe(body, full):
     _, _, f_full, labels_full = full
     f_red = body.frequencies_hz[:N_EIGENMODES]

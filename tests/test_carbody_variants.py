@@ -62,10 +62,7 @@ def test_variant_shifts_match_seed(name):
         if target is None:
             continue
         change = _first(variant, label) / _first(nominal, label) - 1.0
-        # the braced variants are fitted (4 points); the lowered one is defined by the seed's
-        # masses and measured 5 points beyond the seed (variants docstring: -21.6 / -12.3 %)
-        tol = 0.04 if "stiff" in name else 0.06
-        assert abs(change - target) < tol, (label, change, target)
+        assert abs(change - target) < 0.04, (label, change, target)
 
 
 @pytest.mark.slow

@@ -10,10 +10,8 @@ Structure (all dimensions and properties in :class:`MetroCarParams`, SI units):
   bolsters over the bogies, headstocks, corner posts, door posts and headers, roof carlines
   (the cross members, posts and carlines at one x form ring frames);
 - non-structural mass: floor, wall and roof linings (kg/m^2), two roof HVAC units, cab
-  equipment on the cab floor, the front-end module (automatic coupler with draft gear, crash
-  absorbers, anti-climber) on the front headstock, optionally a rear-end mass, and underfloor
-  equipment hung on the cross members behind the cab (optionally kept clear of the bogies), the
-  latter sized so the total is ``total_mass`` (26158 kg fully equipped, seed 7.4).
+  equipment, and underfloor equipment hung on the cross members, the latter sized so the
+  total is ``total_mass`` (26158 kg fully equipped, seed 7.4).
 
 Panels are aluminium double-skin extrusions, modelled as equivalent single shells: two skins of
 thickness ``t_s`` at distance ``d`` give membrane stiffness ``2 E t_s`` and bending stiffness
@@ -27,30 +25,20 @@ car); the gangway end wall is at x = +length / 2 over bogie 2. Bogie centres at
 ``x = -+bogie_spacing / 2``; 12.6 m is a typical spacing for 18-20 m metro cars (the seed's
 drawing is only a figure, so this is our choice).
 
-Asymmetry (an end car): seed Bild 10.27 finds practically no car-body elasticity in the floor
-acceleration over bogie 1 (the cab end) on the centre line, and a clear share over bogie 2. With
-a car-body mass that grows towards the cab (cab equipment ``cab_mass`` 2500 kg, front-end module
-``front_end_mass`` 1500 kg) the first vertical bending's front node lies on the bogie-1 pivot:
-floor amplitude over bogie 1 / over bogie 2 / mid-car = +0.05 / -0.24 / 1 (measured; with the
-earlier 1200 kg cab and no front-end module -0.23 / -0.20 / 1, a symmetric pattern). The doors
-keep the pattern centred on the car (``door_offset`` 0): metro lines with platform screen doors
-need the same door positions in end and intermediate cars (shifting them 0.8 m rearward made the
-0.25 m mesh unconverged: the bending moved 1.3 % on 0.7x refinement).
-
 Calibration (``railflex.carbody.calibrate``, least squares on the first three mode
-frequencies at the default 0.25 m mesh, 41 FE evaluations, 250 s): ``wall_skin`` 3.426 mm,
-``ring_frame_scale`` 0.4075, ``cab_end_skin`` 0.33 mm give vertical bending 8.53 Hz, diagonal
-distortion 9.37 Hz, torsion 9.96 Hz (targets 8.5-8.7, 9.3-9.45, 9.8-10.0 Hz), 26158 kg.
-``cab_end_skin`` ends on its lower bound: with the heavier cab the torsion sits 15-30 % above the
-bending for any wall, roof, floor, sill or frame stiffness tried (each moves both), and only a
-cab front that carries almost no shear brings it down to the seed's 1.16 ratio; it stands for a
-GRP cab front on a light crash frame and a non-structural cab partition. Mode density: the 17
-modes reach 30.3 Hz (12 below 25 Hz; the seed's 17 reach about 25 Hz): our structured model has
-fewer local modes (panels, equipment frames) than a production FE model.
-Mesh convergence (measured): 0.25 -> 0.175 m (30k -> 54k DOF) lowers the first three by 0.5,
-1.0, 0.7 % (earlier calibration: 0.25 -> 0.125 m by 1.0, 2.3, 2.3 %; Quad4 instead of Quad4R:
-0.9, 1.7, 1.8 %): the door and window corners converge slowly. The model is defined, and
-calibrated, at its 0.25 m mesh.
+frequencies at the default 0.25 m mesh, 63 FE evaluations): ``wall_skin`` 2.528 mm,
+``ring_frame_scale`` 0.7637, ``cab_end_skin`` 1.319 mm give vertical bending 8.63 Hz, diagonal
+distortion 9.34 Hz, torsion 9.91 Hz (targets 8.5-8.7, 9.3-9.45, 9.8-10.0 Hz), 26158 kg, with
+actuator spans of 0.4 m. The spans are now 1.2 m (``actuator_half_span`` 0.6 m: the stroke at a
+given force and the modal lever grow with the span; measured in metro-straight, 12 s: 0.4 m ->
+1.2 m raised the peak dynamic stroke from 25 to 67-72 um (the seed: < 100 um), mid_centre
+-40 -> -47 % under ZRoB, bogie-2 sides -9 -> -18 %; 2 m overshot the stroke, 134 um, and lost
+gain under ZRmB); the mesh lines at the span ends moved, giving 8.62 / 9.32 / 9.93 Hz, still
+inside the targets, so the calibration was not re-run.
+Mesh convergence (measured): 0.25 -> 0.175 m (30k -> 54k DOF) lowers the first three by 0.4,
+1.0, 0.8 %; 0.25 -> 0.125 m (94k DOF) by 1.0, 2.3, 2.3 % (Quad4 instead of Quad4R: 0.9, 1.7,
+1.8 %): the door and window corners converge slowly. The model is defined, and calibrated, at
+its 0.25 m mesh.
 
 Public names: :class:`MetroCarParams`, :func:`build_metro_fe`, :data:`DOOR_COUNT`,
 :func:`door_centres`, :func:`equivalent_panel`.
@@ -102,10 +90,7 @@ class MetroCarParams:
     out-of-wall/ring-plane bending stiffness linearly (~ b); a calibration knob that acts on the
     diagonal distortion and, through the door posts, on the bending.
     Masses: lining ``nsm_*`` kg/m^2, ``hvac_mass`` per unit (2 units on the roof over the
-    bogies), ``cab_mass`` (spread over the cab floor), ``front_end_mass`` / ``rear_end_mass``
-    (spread over the headstock nodes within 0.5 m of the centre line), ``total_mass``
-    (underfloor equipment makes up the rest, on the cross members behind the cab at
-    ``|y| >= equipment_y``, none within ``equipment_bogie_gap`` of a bogie centre).
+    bogies), ``cab_mass``, ``total_mass`` (underfloor equipment makes up the rest).
     Mesh: ``mesh_size`` maximum element edge.
     """
 
@@ -138,12 +123,12 @@ class MetroCarParams:
     # panels: skin thickness and skin distance of the double-skin extrusions
     floor_skin: float = 0.0030
     floor_depth: float = 0.070
-    wall_skin: float = 0.003426
+    wall_skin: float = 0.002528
     wall_depth: float = 0.030
     roof_skin: float = 0.002368
     roof_depth: float = 0.035
     end_skin: float = 0.002945
-    cab_end_skin: float = 0.00033
+    cab_end_skin: float = 0.001319
     end_depth: float = 0.050
     # beams (b, h, t)
     side_sill: tuple[float, float, float] = (0.12, 0.22, 0.008)
@@ -156,18 +141,15 @@ class MetroCarParams:
     door_post: tuple[float, float, float] = (0.16, 0.10, 0.008)
     door_header: tuple[float, float, float] = (0.08, 0.12, 0.006)
     carline: tuple[float, float, float] = (0.18, 0.08, 0.006)
-    ring_frame_scale: float = 0.4075
+    ring_frame_scale: float = 0.7637
     # non-structural masses
     nsm_floor: float = 80.0
     nsm_wall: float = 30.0
     nsm_roof: float = 20.0
     nsm_end: float = 15.0
     hvac_mass: float = 900.0
-    cab_mass: float = 2500.0
-    front_end_mass: float = 1500.0
-    rear_end_mass: float = 0.0
+    cab_mass: float = 1200.0
     equipment_y: float = 1.0
-    equipment_bogie_gap: float = 0.0
     total_mass: float = 26158.0
     # mesh
     mesh_size: float = 0.25
@@ -194,8 +176,7 @@ class MetroCarParams:
         front = -0.5 * self.length + self.cab_length
         if c[0] - 0.5 * self.door_width < front + self.pillar or c[-1] + 0.5 * self.door_width > 0.5 * self.length - self.pillar:
             raise InputError("MetroCarParams: the doors do not fit between the cab partition and the rear end wall")
-        for name in ("nsm_floor", "nsm_wall", "nsm_roof", "nsm_end", "hvac_mass", "cab_mass", "front_end_mass",
-                     "rear_end_mass", "equipment_bogie_gap"):
+        for name in ("nsm_floor", "nsm_wall", "nsm_roof", "nsm_end", "hvac_mass", "cab_mass"):
             if getattr(self, name) < 0:
                 raise InputError(f"MetroCarParams.{name}: expected >= 0, got {getattr(self, name)}")
 
@@ -481,9 +462,6 @@ def build_metro(p: MetroCarParams | None = None, *, name: str = "metro-carbody")
     floor_in = [int(s) for s in ring.floor]
     cab_st = [i for i in range(nx) if X[i] < x_cab - 1e-9]
     spread(p.cab_mass, [nid(i, s) for i in cab_st for s in floor_in], "cab_equipment")
-    head_mid = [int(s) for s in ring.floor if abs(ring.yz[s, 0]) <= 0.5 + 1e-9]
-    spread(p.front_end_mass, [nid(0, s) for s in head_mid], "front_end")
-    spread(p.rear_end_mass, [nid(nx - 1, s) for s in head_mid], "rear_end")
     model = shell_model(coords, parts, node_ids=ids, node_sets=sets, extra_K=beams.K, extra_M=beams.M,
                         extra_elements=beams.elements, point_masses=tuple(masses), name=name,
                         source=f"railflex.carbody.metro_fe.build_metro_fe({p!r})")
@@ -492,8 +470,7 @@ def build_metro(p: MetroCarParams | None = None, *, name: str = "metro-carbody")
         raise InputError(f"MetroCarParams: structure and fitted masses ({model.total_mass():.0f} kg) exceed total_mass {p.total_mass} kg")
     # equipment boxes hang on brackets near the sills (|y| >= equipment_y), at the cross members
     near_sill = [int(s) for s in ring.floor if abs(ring.yz[s, 0]) >= p.equipment_y - 1e-9]
-    cm_nodes = [nid(i, s) for i in cm_x if X[i] > x_cab + 1e-9 and abs(abs(X[i]) - xb) >= p.equipment_bogie_gap - 1e-9
-                for s in near_sill]
+    cm_nodes = [nid(i, s) for i in cm_x if X[i] > x_cab + 1e-9 for s in near_sill]
     eq = tuple(PointMass(int(n), under / len(cm_nodes), name="underfloor_equipment") for n in cm_nodes)
     model = model.with_point_masses(eq)
     sets_extra = {"floor": tuple(nid(i, int(s)) for i in range(nx) for s in ring.floor),

@@ -26,17 +26,14 @@ stiffnesses (N/m) were fitted to the seed's percentages with :func:`fit_brace_st
 20 full-FE evaluations, 220 s; first-order modal perturbation
 ``d(omega^2) = k sum (n . (phi_a - phi_b))^2`` followed by secant corrections on the full FE model) and are stored as module constants.
 
-Measured (reduced bodies, first mode of each label, vs ``metro-carbody``; fitted on the car body
-of the end-car mass layout, ``railflex.carbody.metro_fe``; stiff1 480 s, stiff2 360 s):
-stiff1 VB +3.7 %, torsion +10.1 %, distortion +30.0 % (seed 4 / 10 / 30);
-stiff2 VB +30.0 %, torsion +77.1 %, distortion +38.0 % (seed 30 / 77 / 38; mode order VB,
-distortion, local, lateral bending, local, ...);
-the torsion is not among stiff2's first five elastic modes, so consumers must identify modes by
-label or by shape (scenarios.vehicle_common.modal_basis_map), never by index;
-lowered VB -21.6 %, distortion -12.3 % (seed -17 / -7), torsion -0.8 %: the lowered variant is
-defined by its masses, not fitted, and lands 5 points beyond the seed: our bending mode carries
-less generalised mass per unit mid-car amplitude than the seed's (the heavy cab and front-end
-module sit at its front node; with the earlier symmetric mass layout -19.4 / -9.5 %).
+Measured (reduced bodies, first mode of each label, vs ``metro-carbody``; 1.2 m actuator spans,
+fitted with the earlier 0.4 m ones: +4.9 / +9.7 / +30.0 and +30.0 / +77.1 / +38.0 %):
+stiff1 VB +5.0 %, torsion +10.1 %, distortion +29.7 % (seed 4 / 10 / 30);
+stiff2 VB +30.2 %, torsion +77.4 %, distortion +37.8 % (seed 30 / 77 / 38; mode order VB,
+distortion, lateral bending, local, torsion);
+the torsion is stiff2's 5th elastic mode, so consumers must identify modes by label or by
+shape (scenarios.vehicle_common.modal_basis_map), never by index;
+lowered VB -19.4 %, distortion -9.5 % (seed -17 / -7), torsion -2.1 %.
 
 Public names: :data:`CACHE_TOKEN`, :data:`BRACE_GROUPS`, :data:`ALL_BRACE_GROUPS`, :data:`BRACES_STIFF1`, :data:`BRACES_STIFF2`,
 :data:`LOWERED_MASSES`, :func:`brace_pairs`, :func:`braced_model`, :func:`lowered_model`,
@@ -66,13 +63,13 @@ __all__ = [
 ]
 
 #: brace stiffness (N/m) per group of BRACE_GROUPS: (door, cross_front, cross_rear)
-BRACES_STIFF1: tuple[float, float, float] = (4.471e6, 0.0, 1.062e6)
+BRACES_STIFF1: tuple[float, float, float] = (5.833e6, 0.0, 1.024e6)
 #: brace stiffness (N/m) per group of ALL_BRACE_GROUPS: (door, cross_front, cross_rear, door_outer, window)
-BRACES_STIFF2: tuple[float, float, float, float, float] = (1.5464e9, 0.0, 1.4741e6, 1.8803e7, 8.574e6)
+BRACES_STIFF2: tuple[float, float, float, float, float] = (1.2242e9, 0.0, 1.3199e6, 3.968e6, 2.2395e7)
 #: (x, y) floor positions (m) and mass (kg) of the lowered variant's point masses
 LOWERED_MASSES: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 1500.0), (0.0, 1.0, 1500.0), (0.0, -1.0, 1500.0))
 
-CACHE_TOKEN = f"{_metro.CACHE_TOKEN}|braces-v3|{BRACES_STIFF1}|{BRACES_STIFF2}|{LOWERED_MASSES}"
+CACHE_TOKEN = f"{_metro.CACHE_TOKEN}|braces-v2|{BRACES_STIFF1}|{BRACES_STIFF2}|{LOWERED_MASSES}"
 
 
 BRACE_GROUPS = ("door", "cross_front", "cross_rear")
