@@ -1,5 +1,7 @@
 """Metro car-body FE model: geometry, node sets, mass bookkeeping, grid and mode classifier."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,19 @@ def _box_fields(kind):
 def test_box_classifier_on_analytic_fields(kind):
     coords, U = _box_fields(kind)
     assert classify_box_modes(coords, U) == [kind]
+
+
+def test_end_masses_and_equipment_gap_move_mass_not_total():
+    """front_end_mass sits on the front headstock, equipment_bogie_gap keeps the underfloor
+    equipment clear of the bogies; the total stays at total_mass (equipment makes up the rest)."""
+    p = replace(MetroCarParams(), mesh_size=0.5, front_end_mass=800.0, equipment_bogie_gap=1.6)
+    model, _ = build_metro(p)
+    assert model.total_mass() == pytest.approx(26158.0, rel=1e-9)
+    x = model.coords[:, 0]
+    front = [pm for pm in model.point_masses if pm.name == "front_end"]
+    assert sum(pm.mass for pm in front) == pytest.approx(800.0)
+    assert all(x[model.node_index([pm.node_id])[0]] == pytest.approx(-p.length / 2) for pm in front)
+    eq = [x[model.node_index([pm.node_id])[0]] for pm in model.point_masses if pm.name == "underfloor_equipment"]
+    assert eq and min(abs(abs(v) - p.bogie_spacing / 2) for v in eq) >= 1.6 - 1e-9
+    with pytest.raises(InputError, match="front_end_mass"):
+        MetroCarParams(front_end_mass=-1.0)

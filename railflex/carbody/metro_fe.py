@@ -35,6 +35,15 @@ given force and the modal lever grow with the span; measured in metro-straight, 
 -40 -> -47 % under ZRoB, bogie-2 sides -9 -> -18 %; 2 m overshot the stroke, 134 um, and lost
 gain under ZRmB); the mesh lines at the span ends moved, giving 8.62 / 9.32 / 9.93 Hz, still
 inside the targets, so the calibration was not re-run.
+End-car mass layouts (measured, not adopted): the seed (Bild 10.27) sees practically no
+car-body elasticity over bogie 1 on the centre line. Here the first bending's floor amplitude over
+bogie 1 / bogie 2 / mid-car is -0.23 / -0.20 / 1. ``cab_mass`` 2500 kg with ``front_end_mass``
+1500 kg moves the front node onto the bogie-1 pivot (+0.05 / -0.24 / 1), but recalibrating it
+drove ``cab_end_skin`` to 0.33 mm (the torsion stays 15-30 % above the bending for any wall,
+roof, floor, sill or frame stiffness), the lowered variant fell to -21.6 / -12.3 % (seed -17 /
+-7), and in metro-straight the state feedback (saturated at 25.4 kN) raised the side floor
+points by 41-68 % while the bogie-2 centre gained only 2 %. ``equipment_bogie_gap`` 1.6 m (no
+equipment over the bogies) raises both bogie amplitudes (-0.35 / -0.56) and the torsion by 7 %.
 Mesh convergence (measured): 0.25 -> 0.175 m (30k -> 54k DOF) lowers the first three by 0.4,
 1.0, 0.8 %; 0.25 -> 0.125 m (94k DOF) by 1.0, 2.3, 2.3 % (Quad4 instead of Quad4R: 0.9, 1.7,
 1.8 %): the door and window corners converge slowly. The model is defined, and calibrated, at
@@ -90,7 +99,11 @@ class MetroCarParams:
     out-of-wall/ring-plane bending stiffness linearly (~ b); a calibration knob that acts on the
     diagonal distortion and, through the door posts, on the bending.
     Masses: lining ``nsm_*`` kg/m^2, ``hvac_mass`` per unit (2 units on the roof over the
-    bogies), ``cab_mass``, ``total_mass`` (underfloor equipment makes up the rest).
+    bogies), ``cab_mass`` (spread over the cab floor), ``front_end_mass`` / ``rear_end_mass``
+    (coupler, crash module, gangway: spread over the headstock nodes within 0.5 m of the centre
+    line; 0 in the calibrated model), ``total_mass`` (underfloor equipment makes up the rest, on
+    the cross members behind the cab at ``|y| >= equipment_y``, none within
+    ``equipment_bogie_gap`` of a bogie centre; 0: everywhere behind the cab).
     Mesh: ``mesh_size`` maximum element edge.
     """
 
@@ -149,7 +162,10 @@ class MetroCarParams:
     nsm_end: float = 15.0
     hvac_mass: float = 900.0
     cab_mass: float = 1200.0
+    front_end_mass: float = 0.0
+    rear_end_mass: float = 0.0
     equipment_y: float = 1.0
+    equipment_bogie_gap: float = 0.0
     total_mass: float = 26158.0
     # mesh
     mesh_size: float = 0.25
@@ -176,7 +192,8 @@ class MetroCarParams:
         front = -0.5 * self.length + self.cab_length
         if c[0] - 0.5 * self.door_width < front + self.pillar or c[-1] + 0.5 * self.door_width > 0.5 * self.length - self.pillar:
             raise InputError("MetroCarParams: the doors do not fit between the cab partition and the rear end wall")
-        for name in ("nsm_floor", "nsm_wall", "nsm_roof", "nsm_end", "hvac_mass", "cab_mass"):
+        for name in ("nsm_floor", "nsm_wall", "nsm_roof", "nsm_end", "hvac_mass", "cab_mass", "front_end_mass",
+                     "rear_end_mass", "equipment_bogie_gap"):
             if getattr(self, name) < 0:
                 raise InputError(f"MetroCarParams.{name}: expected >= 0, got {getattr(self, name)}")
 
@@ -462,6 +479,9 @@ def build_metro(p: MetroCarParams | None = None, *, name: str = "metro-carbody")
     floor_in = [int(s) for s in ring.floor]
     cab_st = [i for i in range(nx) if X[i] < x_cab - 1e-9]
     spread(p.cab_mass, [nid(i, s) for i in cab_st for s in floor_in], "cab_equipment")
+    head_mid = [int(s) for s in ring.floor if abs(ring.yz[s, 0]) <= 0.5 + 1e-9]
+    spread(p.front_end_mass, [nid(0, s) for s in head_mid], "front_end")
+    spread(p.rear_end_mass, [nid(nx - 1, s) for s in head_mid], "rear_end")
     model = shell_model(coords, parts, node_ids=ids, node_sets=sets, extra_K=beams.K, extra_M=beams.M,
                         extra_elements=beams.elements, point_masses=tuple(masses), name=name,
                         source=f"railflex.carbody.metro_fe.build_metro_fe({p!r})")
@@ -470,7 +490,8 @@ def build_metro(p: MetroCarParams | None = None, *, name: str = "metro-carbody")
         raise InputError(f"MetroCarParams: structure and fitted masses ({model.total_mass():.0f} kg) exceed total_mass {p.total_mass} kg")
     # equipment boxes hang on brackets near the sills (|y| >= equipment_y), at the cross members
     near_sill = [int(s) for s in ring.floor if abs(ring.yz[s, 0]) >= p.equipment_y - 1e-9]
-    cm_nodes = [nid(i, s) for i in cm_x if X[i] > x_cab + 1e-9 for s in near_sill]
+    cm_nodes = [nid(i, s) for i in cm_x if X[i] > x_cab + 1e-9 and abs(abs(X[i]) - xb) >= p.equipment_bogie_gap - 1e-9
+                for s in near_sill]
     eq = tuple(PointMass(int(n), under / len(cm_nodes), name="underfloor_equipment") for n in cm_nodes)
     model = model.with_point_masses(eq)
     sets_extra = {"floor": tuple(nid(i, int(s)) for i in range(nx) for s in ring.floor),
