@@ -158,5 +158,9 @@ def test_end_masses_and_equipment_gap_move_mass_not_total():
     assert all(x[model.node_index([pm.node_id])[0]] == pytest.approx(-p.length / 2) for pm in front)
     eq = [x[model.node_index([pm.node_id])[0]] for pm in model.point_masses if pm.name == "underfloor_equipment"]
     assert eq and min(abs(abs(v) - p.bogie_spacing / 2) for v in eq) >= 1.6 - 1e-9
+    rear = [pm for pm in build_metro(replace(p, rear_end_mass=300.0))[0].point_masses if pm.name == "rear_end"]
+    assert sum(pm.mass for pm in rear) == pytest.approx(300.0)
     with pytest.raises(InputError, match="front_end_mass"):
         MetroCarParams(front_end_mass=-1.0)
+    with pytest.raises(InputError, match="equipment_bogie_gap"):
+        build_metro(replace(p, equipment_bogie_gap=20.0))

@@ -492,6 +492,9 @@ def build_metro(p: MetroCarParams | None = None, *, name: str = "metro-carbody")
     near_sill = [int(s) for s in ring.floor if abs(ring.yz[s, 0]) >= p.equipment_y - 1e-9]
     cm_nodes = [nid(i, s) for i in cm_x if X[i] > x_cab + 1e-9 and abs(abs(X[i]) - xb) >= p.equipment_bogie_gap - 1e-9
                 for s in near_sill]
+    if not cm_nodes:
+        raise InputError(f"MetroCarParams.equipment_bogie_gap: {p.equipment_bogie_gap} m leaves no cross member behind the cab "
+                         "for the underfloor equipment; expected a smaller gap")
     eq = tuple(PointMass(int(n), under / len(cm_nodes), name="underfloor_equipment") for n in cm_nodes)
     model = model.with_point_masses(eq)
     sets_extra = {"floor": tuple(nid(i, int(s)) for i in range(nx) for s in ring.floor),
