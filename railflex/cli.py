@@ -25,6 +25,7 @@ _COMMAND_MODULES: tuple[str, ...] = (
     "railflex.passengers.cli",
     "railflex.tuning.cli",
     "railflex.carbody.cli",
+    "railflex.scenarios.metro_ride",
 )
 
 

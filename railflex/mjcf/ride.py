@@ -1,0 +1,275 @@
+"""Linear frequency-domain ride analysis: floor-acceleration PSDs of a vehicle on random track.
+
+The time-domain scenarios integrate the MuJoCo model over a synthetic track; this module
+answers the same question for the linearised vehicle in the frequency domain, in about a
+second instead of a minute, so that a parameter study (suspension, track band, controller)
+can be swept and the time-domain results have an independent check.
+
+Model. The vehicle must be built with kinematic track input (``BuildOptions(mode="kinematic")``,
+the default). About its static equilibrium (:func:`railflex.mjcf.linearize.linearize`):
+
+    x' = A x + B_w w + B_u u,        a_floor = J (A_v x + B_wv w + B_uv u)
+
+x = (tangent positions, velocities, series-damper states); w = (y, z, roll, y', z', roll') of
+each prescribed wheelset (the columns of :meth:`KinematicTrack.wheelset_motion`); u = actuator
+voltages; ``A_v`` etc. are the velocity rows (the generalised accelerations); J maps
+generalised accelerations to the vertical acceleration of the floor points at rest (the
+linear part of :func:`railflex.mjcf.kernel.floor_kinematics`). B_w and B_u are central
+differences of the same right-hand side the simulation integrates
+(:func:`railflex.mjcf.equilibrium.accelerations`).
+
+Track. Channel c (``vertical`` -> z, ``alignment`` -> y, ``cross-level`` -> roll = c / 1.5 m,
+as :func:`railflex.scenarios.vehicle_common.track_input`) reaches wheelset k at body x_k
+delayed by ``tau_k = (x_k - x_lead) / V`` (bogie 1 leads, smallest x; see
+:mod:`railflex.mjcf.track_input`), so its input vector at angular frequency omega is
+``w_k = e^{-i omega tau_k} (1, i omega)`` in the (position, rate) columns of the channel. With
+the one-sided spatial PSD S_c(Omega) (m^2/(rad/m), :func:`railflex.track.irregularities.irregularity_psd`)
+the one-sided temporal PSD is ``S_c(2 pi f / V) 2 pi / V`` (m^2/Hz), kept only where the
+wavelength ``V / f`` lies in [wavelength_min_m, wavelength_max_m] (the band the synthesis
+uses). The channels are independent realisations (as in the synthesis), so
+
+    S_a(f) = sum_c |H_c(f)|^2 S_c(2 pi f / V) 2 pi / V.
+
+Optional linear state feedback (:func:`with_state_feedback`) closes ``u = -K [q_d; q_d']`` on
+the modal coordinates of the design modes: the ideal ZRoB without filters, sampling or
+voltage limits, i.e. what the design asks of the actuators (:attr:`RidePSD.force_psd`).
+
+Measured (metro-straight nominal, ERRI B176 "high", 22.22 m/s, 1-150 m, uncontrolled): the
+weighted RMS of every floor point is within 3 % of the 36 s MuJoCo run (tests/test_mjcf_ride.py
+checks a shorter run), band by band within about 10 %.
+
+Public names: :class:`TrackStateSpace`, :func:`track_state_space`, :func:`with_state_feedback`,
+:class:`RidePSD`, :func:`ride_psd`, :data:`TRACK_CHANNELS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import mujoco
+import numpy as np
+
+from railflex.errors import InputError
+
+__all__ = ["TrackStateSpace", "track_state_space", "with_state_feedback", "RidePSD", "ride_psd", "TRACK_CHANNELS"]
+
+#: irregularity channel -> (column of the wheelset input (y, z, roll), factor to the input)
+TRACK_CHANNELS: dict[str, tuple[int, float]] = {"alignment": (0, 1.0), "vertical": (1, 1.0), "cross-level": (2, 1.0 / 1.5)}
+
+
+@dataclass(frozen=True)
+class TrackStateSpace:
+    """Linearised vehicle with track and actuator inputs (see the module docstring).
+
+    A (n, n); B_track (n, 6 n_ws); B_ctrl (n, n_act) or an empty (n, 0); J_floor (nf, nv);
+    nv generalised velocities; wheelset_x (n_ws,) body x of the wheelsets; floor_names (nf,);
+    act_force (n_act, n) and act_force_u (n_act,): actuator force ``F = act_force x + act_force_u * u``
+    (N); gain (n_act, n) of the closed state feedback, zero when open.
+    """
+
+    A: np.ndarray
+    B_track: np.ndarray
+    B_ctrl: np.ndarray
+    J_floor: np.ndarray
+    nv: int
+    wheelset_x: np.ndarray
+    floor_names: tuple[str, ...]
+    act_force: np.ndarray
+    act_force_u: np.ndarray
+    gain: np.ndarray
+
+    @property
+    def closed_loop(self) -> bool:
+        return bool(np.any(self.gain))
+
+    def frequency_response(self, frequencies_hz, channel: str, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """(H_floor (nf, nfreq), H_force (n_act, nfreq)) complex: floor a_z (m/s^2) and actuator
+        force (N) per metre (per metre of cross-level height) of ``channel`` at ``speed``."""
+        if channel not in TRACK_CHANNELS:
+            raise InputError(f"channel: expected one of {list(TRACK_CHANNELS)}, got {channel!r}")
+        if not speed > 0:
+            raise InputError(f"speed: expected > 0 m/s, got {speed}")
+        f = np.asarray(frequencies_hz, float).reshape(-1)
+        if np.any(~np.isfinite(f)) or np.any(f <= 0):
+            raise InputError("frequencies_hz: expected finite positive values")
+        col, scale = TRACK_CHANNELS[channel]
+        nv, n = self.nv, self.A.shape[0]
+        tau = (self.wheelset_x - self.wheelset_x.min()) / speed
+        A = self.A + self.B_ctrl @ (-self.gain)
+        Hf = np.zeros((self.J_floor.shape[0], f.size), complex)
+        Hu = np.zeros((self.act_force.shape[0], f.size), complex)
+        eye = np.eye(n)
+        for i, fi in enumerate(f):
+            w = 2.0 * np.pi * fi
+            e = scale * np.exp(-1j * w * tau)
+            u_in = np.zeros(self.B_track.shape[1], complex)
+            u_in[col::6] = e
+            u_in[col + 3::6] = 1j * w * e
+            x = np.linalg.solve(1j * w * eye - A, self.B_track @ u_in)
+            xdot = 1j * w * x  # = A x + B w
+            Hf[:, i] = self.J_floor @ xdot[nv:2 * nv]
+            if Hu.shape[0]:
+                Hu[:, i] = self.act_force @ x + self.act_force_u * (-self.gain @ x)
+        return Hf, Hu
+
+
+def _floor_jacobian(vehicle) -> np.ndarray:
+    from railflex.mjcf import kernel
+
+    nv = vehicle.model.nv
+    nf = len(vehicle.floor_points)
+    if nf == 0:
+        raise InputError("vehicle: expected floor points (build it with floor_points=...)")
+    J = np.zeros((nf, nv))
+    pos, vel, acc = np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros((nf, 3))
+    qvel = np.zeros(nv)
+    if vehicle.n_modes:
+        args = (vehicle.mode_qadr, vehicle.mode_dadr, vehicle.fp_r, vehicle.fp_phi)
+    else:
+        args = (np.zeros(0, np.int64), np.zeros(0, np.int64), vehicle.fp_r, np.zeros((nf, 3, 0)))
+    for k in range(nv):
+        qacc = np.zeros(nv)
+        qacc[k] = 1.0
+        kernel.floor_kinematics(vehicle.qpos0, qvel, qacc, vehicle.cb_qadr, vehicle.cb_dadr, *args, pos, vel, acc,
+                                np.empty((3, 3)), np.empty((8, 3)))
+        J[:, k] = acc[:, 2]
+    return J
+
+
+def track_state_space(vehicle, *, externals=(), eps: float = 1e-6) -> TrackStateSpace:
+    """Linearise ``vehicle`` (kinematic track input) with its track and actuator inputs."""
+    from railflex.mjcf.equilibrium import accelerations
+    from railflex.mjcf.linearize import linearize
+
+    n_ws = getattr(vehicle, "n_prescribed", 0)
+    if not n_ws:
+        raise InputError("vehicle: expected kinematic track input (BuildOptions(mode='kinematic'))")
+    A = linearize(vehicle, externals=externals)
+    nv = vehicle.model.nv
+    n = A.shape[0]
+    data = mujoco.MjData(vehicle.model)
+    n_act = len(getattr(vehicle, "actuators", ()) or ())
+
+    def column(presc=None, ctrl=None):
+        acc, rate = accelerations(vehicle, data, vehicle.qpos0, vehicle.qvel0, vehicle.aux0, presc=presc,
+                                  ctrl=ctrl, externals=externals)
+        out = np.zeros(n)
+        out[nv:2 * nv] = acc
+        out[2 * nv:] = rate
+        return out
+
+    B_track = np.zeros((n, 6 * n_ws))
+    for j in range(6 * n_ws):
+        p = np.zeros((n_ws, 6))
+        p.flat[j] = eps
+        B_track[:, j] = (column(presc=p) - column(presc=-p)) / (2 * eps)
+    B_ctrl = np.zeros((n, n_act))
+    act_force = np.zeros((n_act, n))
+    act_force_u = np.zeros(n_act)
+    if n_act:
+        h = 1.0  # V: the forces are linear in the voltage
+        for j in range(n_act):
+            u = np.zeros(n_act)
+            u[j] = h
+            B_ctrl[:, j] = (column(ctrl=u) - column(ctrl=-u)) / (2 * h)
+        # F = f_v U - k G q (railflex.mjcf.build: act_fv, act_k, act_G over the modal coordinates)
+        act_force[:, np.asarray(vehicle.mode_dadr)] = -vehicle.act_k[:, None] * vehicle.act_G
+        act_force_u = np.asarray(vehicle.act_fv, float).copy()
+    return TrackStateSpace(A=A, B_track=B_track, B_ctrl=B_ctrl, J_floor=_floor_jacobian(vehicle), nv=nv,
+                           wheelset_x=np.asarray(vehicle.wheelset_x, float), floor_names=tuple(fp.name for fp in vehicle.floor_points),
+                           act_force=act_force, act_force_u=act_force_u, gain=np.zeros((n_act, n)))
+
+
+def with_state_feedback(ss: TrackStateSpace, vehicle, K: np.ndarray, modes: Sequence[int], *, basis=None) -> TrackStateSpace:
+    """Close ``u = -K [q_d; q_d']`` (volts) on the design modes ``modes`` (body mode indices;
+    ``basis`` (n_design_body_modes, n_plant_modes) maps the plant's modal coordinates into
+    the design basis, None for the design body itself): the ideal, unfiltered ZRoB."""
+    K = np.asarray(K, float)
+    n_act = ss.B_ctrl.shape[1]
+    r = len(modes)
+    if K.shape != (n_act, 2 * r):
+        raise InputError(f"K: expected shape ({n_act}, {2 * r}), got {K.shape}")
+    nm = vehicle.n_modes
+    P = np.eye(nm) if basis is None else np.asarray(basis, float)
+    if P.shape[1] != nm:
+        raise InputError(f"basis: expected {nm} columns (plant modes), got {P.shape}")
+    S = P[list(modes)]  # (r, nm): design coordinates from the plant's modal coordinates
+    n = ss.A.shape[0]
+    sel = np.zeros((2 * r, n))
+    dadr = np.asarray(vehicle.mode_dadr)
+    sel[:r, dadr] = S
+    sel[r:, ss.nv + dadr] = S
+    return replace(ss, gain=K @ sel)
+
+
+@dataclass(frozen=True)
+class RidePSD:
+    """One-sided PSDs on ``frequency`` (Hz): ``floor`` (nf, nfreq) of a_z in (m/s^2)^2/Hz,
+    ``by_channel`` {channel: (nf, nfreq)}, ``force_psd`` (n_act, nfreq) in N^2/Hz (with the
+    loop open, the passive stacks' elastic force ``-k_st G q``)."""
+
+    frequency: np.ndarray
+    floor_names: tuple[str, ...]
+    floor: np.ndarray
+    by_channel: dict
+    force_psd: np.ndarray
+
+    def _row(self, point: str) -> int:
+        try:
+            return self.floor_names.index(point)
+        except ValueError:
+            raise InputError(f"point: expected one of {self.floor_names}, got {point!r}") from None
+
+    def weighted_psd(self, weighting: str = "Wk") -> np.ndarray:
+        """Floor PSDs times |W(f)|^2 of an ISO 2631 / EN 12299 weighting."""
+        from railflex.comfort.weighting import weighting_response
+
+        return self.floor * np.abs(weighting_response(weighting, self.frequency)) ** 2
+
+    def band_power(self, lo: float, hi: float, *, weighting: str | None = "Wk") -> dict[str, float]:
+        """{point: integral of the (weighted) PSD over [lo, hi) Hz}."""
+        P = self.floor if weighting is None else self.weighted_psd(weighting)
+        m = (self.frequency >= lo) & (self.frequency < hi)
+        return {p: float(np.trapezoid(P[i, m], self.frequency[m])) if m.sum() > 1 else 0.0
+                for i, p in enumerate(self.floor_names)}
+
+    def rms(self, *, weighting: str | None = "Wk") -> dict[str, float]:
+        """{point: (weighted) RMS of a_z over the computed frequency range}."""
+        f = self.frequency
+        return {p: float(np.sqrt(v)) for p, v in self.band_power(f[0], np.nextafter(f[-1], np.inf), weighting=weighting).items()}
+
+    def force_rms(self) -> np.ndarray:
+        """(n_act,) RMS actuator force (N) over the computed frequency range."""
+        return np.sqrt(np.trapezoid(self.force_psd, self.frequency, axis=1)) if self.force_psd.size else np.zeros(0)
+
+
+def ride_psd(ss: TrackStateSpace, *, spectrum: str, speed: float, channels: Sequence[str] = ("vertical",),
+             wavelength_min_m: float = 1.0, wavelength_max_m: float = 150.0, frequencies_hz=None) -> RidePSD:
+    """Floor (and actuator force) PSDs of the linear vehicle on the ERRI B176 / FRA track
+    ``spectrum`` at ``speed`` (m/s), summed over the independent ``channels``.
+
+    ``frequencies_hz``: evaluation grid (default 0.05-40 Hz in 1/32 Hz steps); the track
+    band is [wavelength_min_m, wavelength_max_m] as in the synthesis.
+    """
+    from railflex.track.irregularities import irregularity_psd
+
+    if not channels or len(set(channels)) != len(channels):
+        raise InputError(f"channels: expected distinct names from {list(TRACK_CHANNELS)}, got {list(channels)}")
+    if not (0 < wavelength_min_m < wavelength_max_m):
+        raise InputError("wavelength band: expected 0 < wavelength_min_m < wavelength_max_m")
+    f = np.arange(0.05, 40.0 + 1e-9, 1.0 / 32.0) if frequencies_hz is None else np.asarray(frequencies_hz, float)
+    omega = 2.0 * np.pi * f / speed if speed > 0 else None
+    if omega is None:
+        raise InputError(f"speed: expected > 0 m/s, got {speed}")
+    inband = (omega >= 2 * np.pi / wavelength_max_m) & (omega <= 2 * np.pi / wavelength_min_m)
+    floor = np.zeros((len(ss.floor_names), f.size))
+    force = np.zeros((ss.act_force.shape[0], f.size))
+    by = {}
+    for ch in channels:
+        Hf, Hu = ss.frequency_response(f, ch, speed)
+        s = irregularity_psd(spectrum, ch, omega) * (2 * np.pi / speed) * inband
+        by[ch] = np.abs(Hf) ** 2 * s
+        floor += by[ch]
+        force += np.abs(Hu) ** 2 * s
+    return RidePSD(frequency=f, floor_names=ss.floor_names, floor=floor, by_channel=by, force_psd=force)

@@ -1,0 +1,119 @@
+"""``railflex ride-psd``: metro-straight in the frequency domain (linear vehicle, track PSD).
+
+:func:`metro_ride` linearises the metro vehicle of one metro-straight plant case
+(:mod:`railflex.scenarios.metro_common`) with its track and actuator inputs and evaluates the
+floor PSDs for the ERRI B176 spectrum, speed, channels and wavelength band of the
+metro-straight configuration (:mod:`railflex.mjcf.ride`): ISO 2631 Wk weighted and plain RMS
+per floor point, the share of the weighted power per frequency band and per track channel,
+and, with ``control="full_state"``, the ideal linear ZRoB (the nominal design's modal velocity
+feedback without filters, sampling or voltage limits) with the RMS actuator force it asks
+for. About a second per case instead of a minute of time-domain simulation.
+
+What it showed (nominal, "high", 22.22 m/s, all three channels; weighted RMS within 3 % of the
+36 s time-domain run at every floor point):
+
+- wavelength band 1-150 m: mid_centre 0.136 m/s^2, 81 % of its weighted power at 7-11 Hz
+  (the car-body modes), 12 % at 0-2.5 Hz; bogie centres 70-77 % at 0-2.5 Hz. With 3-150 m
+  (the band in which the ERRI B176 spectra are usually quoted; at 22.22 m/s 3 m is 7.4 Hz, below
+  the first bending at 8.6 Hz) mid_centre falls to 0.058 m/s^2 with 8 % at 7-11 Hz. The seed's
+  "similar order of magnitude" of the two bands mid-car lies between these, so the shortest
+  wavelength of the seed's SIMPACK irregularities (not stated) decides the mid-car gain.
+- the ideal ZRoB asks 14-32 kN RMS per stack with 1-150 m (8-19 kN with 3-150 m) against the
+  stacks' 25.4 kN peak; per channel (stack a4, 1-150 m): cross-level 28.6 kN, alignment 14.4 kN,
+  vertical 0.8 kN. The force goes into the torsion and diagonal distortion driven by the track's
+  cross-level, a third of it below 7 Hz (quasi-static twist the modal velocity feedback also
+  damps), which is why every controlled time-domain run saturates.
+
+Public names: :func:`metro_ride`, :func:`register`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from railflex.errors import InputError
+
+__all__ = ["metro_ride", "register", "BANDS_HZ"]
+
+#: frequency bands of the share table (Hz): secondary suspension, bogies, car-body modes, above
+BANDS_HZ = ((0.0, 2.5), (2.5, 7.0), (7.0, 11.0), (11.0, 20.0), (20.0, 40.0))
+
+
+def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.22,
+               channels=("vertical", "cross-level", "alignment"), wavelength_min_m: float = 1.0,
+               wavelength_max_m: float = 150.0, control: str = "none") -> dict:
+    """Frequency-domain ride of the metro vehicle (see the module docstring); a JSON-ready dict
+    ``{case, level, speed, channels, wavelength_band_m, control, weighted_rms: {POINT}, rms:
+    {POINT}, band_shares: {POINT: {"lo-hi": share}}, channel_weighted_rms: {CHANNEL: {POINT}},
+    actuator_force_rms_n: [..] | null}``."""
+    from railflex.mjcf.build import BuildOptions
+    from railflex.mjcf.ride import ride_psd, track_state_space, with_state_feedback
+    from railflex.scenarios.metro_common import METRO_CASES, MetroControlConfig, metro_case_vehicle, metro_design, plant_basis
+
+    if case not in METRO_CASES:
+        raise InputError(f"case: expected one of {list(METRO_CASES)}, got {case!r}")
+    if level not in ("low", "high"):
+        raise InputError(f"level: expected 'low' or 'high', got {level!r}")
+    if control not in ("none", "full_state"):
+        raise InputError(f"control: expected 'none' or 'full_state', got {control!r}")
+    design = metro_design(MetroControlConfig())
+    vehicle, externals, _ = metro_case_vehicle(design, case, options=BuildOptions(), variant="uncontrolled")
+    ss = track_state_space(vehicle, externals=externals)
+    if control == "full_state":
+        fb = design["feedback"]
+        ss = with_state_feedback(ss, vehicle, fb.K, fb.modes, basis=plant_basis(design, vehicle))
+    res = ride_psd(ss, spectrum=f"erri-b176-{level}", speed=speed, channels=tuple(channels),
+                   wavelength_min_m=wavelength_min_m, wavelength_max_m=wavelength_max_m)
+    wrms = res.rms()
+    bands = {f"{lo:g}-{hi:g}": res.band_power(lo, hi) for lo, hi in BANDS_HZ}
+    shares = {p: {b: (v[p] / wrms[p] ** 2 if wrms[p] > 0 else 0.0) for b, v in bands.items()} for p in res.floor_names}
+    f = res.frequency
+    from railflex.comfort.weighting import weighting_response
+
+    w2 = np.abs(weighting_response("Wk", f)) ** 2
+    by = {ch: {p: float(np.sqrt(np.trapezoid(P[i] * w2, f))) for i, p in enumerate(res.floor_names)}
+          for ch, P in res.by_channel.items()}
+    return {"case": case, "level": level, "speed": float(speed), "channels": list(channels),
+            "wavelength_band_m": [float(wavelength_min_m), float(wavelength_max_m)], "control": control,
+            "weighted_rms": wrms, "rms": res.rms(weighting=None), "band_shares": shares,
+            "channel_weighted_rms": by,
+            "actuator_force_rms_n": [float(v) for v in res.force_rms()] if control == "full_state" else None}
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    out = metro_ride(args.case, level=args.level, speed=args.speed, channels=tuple(args.channels),
+                     wavelength_min_m=args.lmin, wavelength_max_m=args.lmax, control=args.control)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"metro vehicle, case {out['case']}, ERRI B176 {out['level']}, {out['speed']:g} m/s, "
+          f"{'/'.join(out['channels'])}, wavelengths {args.lmin:g}-{args.lmax:g} m, control {out['control']}")
+    names = list(out["band_shares"][next(iter(out["band_shares"]))])
+    print(f"{'point':14s} {'Wk RMS':>8s} {'RMS':>8s}  " + " ".join(f"{b + ' Hz':>9s}" for b in names))
+    for p, v in out["weighted_rms"].items():
+        print(f"{p:14s} {v:8.4f} {out['rms'][p]:8.4f}  " + " ".join(f"{out['band_shares'][p][b]:9.2f}" for b in names))
+    if out["actuator_force_rms_n"] is not None:
+        print("actuator force RMS (kN): " + " ".join(f"{v / 1e3:.1f}" for v in out["actuator_force_rms_n"]))
+    return 0
+
+
+def register(subparsers) -> None:
+    from railflex.mjcf.ride import TRACK_CHANNELS
+    from railflex.scenarios.metro_common import METRO_CASES
+
+    p = subparsers.add_parser("ride-psd", help="metro-straight in the frequency domain (linear vehicle, track PSD)",
+                              description="Floor-acceleration PSDs of the linearised metro vehicle on ERRI B176 track: "
+                                          "weighted RMS, band and channel shares, ideal ZRoB force demand.")
+    p.add_argument("--case", default="nominal", choices=METRO_CASES, help="plant case (default nominal)")
+    p.add_argument("--level", default="high", choices=("low", "high"), help="ERRI B176 level (default high)")
+    p.add_argument("--speed", type=float, default=22.22, help="m/s (default 22.22)")
+    p.add_argument("--channels", nargs="+", default=["vertical", "cross-level", "alignment"], choices=list(TRACK_CHANNELS))
+    p.add_argument("--lmin", type=float, default=1.0, help="shortest wavelength, m (default 1, as metro-straight)")
+    p.add_argument("--lmax", type=float, default=150.0, help="longest wavelength, m (default 150)")
+    p.add_argument("--control", default="none", choices=("none", "full_state"),
+                   help="full_state: the ideal linear ZRoB of the nominal design")
+    p.add_argument("--json", action="store_true", help="print the result object as JSON")
+    p.set_defaults(func=_cmd)

@@ -1,0 +1,148 @@
+"""Linear frequency-domain ride analysis (railflex.mjcf.ride) against closed forms and the
+time-domain MuJoCo run of metro-straight."""
+
+import json
+
+import numpy as np
+import pytest
+
+from railflex.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def metro():
+    from railflex.mjcf.build import BuildOptions
+    from railflex.mjcf.ride import track_state_space
+    from railflex.scenarios.metro_common import MetroControlConfig, metro_case_vehicle, metro_design
+
+    design = metro_design(MetroControlConfig())
+    vehicle, externals, _ = metro_case_vehicle(design, "nominal", options=BuildOptions(), variant="uncontrolled")
+    return design, vehicle, track_state_space(vehicle, externals=externals)
+
+
+def test_floor_follows_a_slow_vertical_track(metro):
+    """Quasi-static limit: at 0.02 Hz the whole vehicle rides on the track, so every floor
+    point's acceleration per metre of vertical profile is -omega^2 (closed form)."""
+    _, _, ss = metro
+    f = np.array([0.02])
+    H, _ = ss.frequency_response(f, "vertical", 22.22)
+    w2 = (2 * np.pi * f[0]) ** 2
+    np.testing.assert_allclose(np.abs(H[:, 0]) / w2, 1.0, rtol=0.01)
+
+
+def test_cross_level_moves_the_sides_in_antiphase_and_not_the_centre(metro):
+    """A roll input (cross-level) is antisymmetric: the centre-line points do not move
+    vertically at any frequency, left and right points move in antiphase."""
+    _, _, ss = metro
+    f = np.array([0.5, 3.0, 9.3])
+    H, _ = ss.frequency_response(f, "cross-level", 22.22)
+    names = ss.floor_names
+    for sec in ("bogie1", "mid", "bogie2"):
+        c = H[names.index(f"{sec}_centre")]
+        left, right = H[names.index(f"{sec}_left")], H[names.index(f"{sec}_right")]
+        assert np.all(np.abs(c) < 1e-6 * np.abs(left))
+        np.testing.assert_allclose(left, -right, rtol=1e-6)
+
+
+def test_linear_state_feedback_damps_the_design_modes_to_30_percent(metro):
+    """The ideal ZRoB closed by with_state_feedback: the vehicle's eigenvalues nearest the
+    three design modes have about the 30 % damping of the design (seed 9.3.4), the open loop
+    has a few per cent (Tab 7.3 row 0)."""
+    from railflex.mjcf.ride import with_state_feedback
+
+    design, vehicle, ss = metro
+    fb = design["feedback"]
+    closed = with_state_feedback(ss, vehicle, fb.K, fb.modes)
+    body = design["body"]
+
+    def damping_near(A, f_hz):
+        lam = np.linalg.eigvals(A)
+        lam = lam[lam.imag > 0]
+        wn = np.abs(lam)
+        # the pole whose undamped frequency is nearest the body mode
+        k = np.argmin(np.abs(wn / (2 * np.pi) - f_hz))
+        return -lam[k].real / wn[k], wn[k] / (2 * np.pi)
+
+    A_cl = closed.A - closed.B_ctrl @ closed.gain
+    for m in fb.modes:
+        zeta_open, _ = damping_near(ss.A, body.frequencies_hz[m])
+        zeta_cl, f_cl = damping_near(A_cl, body.frequencies_hz[m])
+        assert zeta_open < 0.06
+        assert zeta_cl == pytest.approx(0.30, abs=0.02), (m, f_cl)
+
+
+def test_frequency_domain_matches_the_time_domain_run():
+    """metro-straight nominal, uncontrolled, 36 s of MuJoCo simulation over the synthetic
+    ERRI B176 "high" track (three channels, 1-150 m) against ride_psd of the linearised
+    vehicle with the same spectra: ISO 2631 Wk weighted RMS at all nine floor points within
+    5 %, and the dominant band of each section (0-2.5 Hz over the bogies, 7-11 Hz mid-car)
+    within 12 %."""
+    from railflex.comfort import psd_welch
+    from railflex.comfort.weighting import weighting_response
+    from railflex.mjcf.ride import ride_psd, track_state_space
+    from railflex.scenarios.metro_common import metro_design
+    from railflex.scenarios.metro_straight import MetroStraightConfig, run_metro_case
+    from railflex.scenarios.vehicle_common import track_input
+
+    cfg = MetroStraightConfig(cases=("nominal",), variants=("uncontrolled",))
+    design = metro_design(cfg.control)
+    t = cfg.track
+    trk, _ = track_input(spectrum=f"erri-b176-{t.level}", speed=t.speed, duration=cfg.duration, seed=cfg.seed,
+                         channels=t.channels, wavelength_min_m=t.wavelength_min_m, wavelength_max_m=t.wavelength_max_m)
+    series, metrics, vehicle, _ = run_metro_case(cfg, design, "nominal", "uncontrolled", track=trk, progress=False, desc="")
+    ss = track_state_space(vehicle)
+    res = ride_psd(ss, spectrum=f"erri-b176-{t.level}", speed=t.speed, channels=t.channels,
+                   wavelength_min_m=t.wavelength_min_m, wavelength_max_m=t.wavelength_max_m)
+    lin = res.rms()
+    for p, v in metrics["weighted_rms"].items():
+        assert lin[p] == pytest.approx(v, rel=0.05), p
+    fs = cfg.output_rate_hz
+    start = int(round(cfg.settle * fs))
+    for p, (lo, hi) in {"bogie1_centre": (0.0, 2.5), "bogie2_centre": (0.0, 2.5), "mid_centre": (7.0, 11.0),
+                        "mid_left": (7.0, 11.0)}.items():
+        f, P = psd_welch(np.asarray(series[f"floor/{p}/acc_z"][start:]), fs, segment_seconds=4.0)
+        P = P * np.abs(weighting_response("Wk", f)) ** 2
+        m = (f >= lo) & (f < hi)
+        td = np.trapezoid(P[m], f[m])
+        assert res.band_power(lo, hi)[p] == pytest.approx(td, rel=0.12), p
+
+
+def test_bad_inputs_name_the_field(metro):
+    from railflex.mjcf.build import BuildOptions
+    from railflex.mjcf.ride import ride_psd, track_state_space
+    from railflex.scenarios.metro_common import metro_case_vehicle
+
+    design, _, ss = metro
+    with pytest.raises(InputError, match="channel"):
+        ss.frequency_response([1.0], "gauge", 22.22)
+    with pytest.raises(InputError, match="speed"):
+        ss.frequency_response([1.0], "vertical", 0.0)
+    with pytest.raises(InputError, match="frequencies_hz"):
+        ss.frequency_response([0.0], "vertical", 22.22)
+    with pytest.raises(InputError, match="wavelength"):
+        ride_psd(ss, spectrum="erri-b176-high", speed=22.22, wavelength_min_m=5.0, wavelength_max_m=3.0)
+    with pytest.raises(InputError, match="channels"):
+        ride_psd(ss, spectrum="erri-b176-high", speed=22.22, channels=())
+    alone, _, _ = metro_case_vehicle(design, "nominal", options=BuildOptions(mode="carbody_alone"), variant="uncontrolled")
+    with pytest.raises(InputError, match="kinematic"):
+        track_state_space(alone)
+
+
+def test_ride_psd_cli_json(capsys):
+    """`railflex ride-psd --json`: the result object; the 3 m band removes the car-body
+    band mid-car (at 22.22 m/s, 3 m is 7.4 Hz, below the first bending at 8.6 Hz)."""
+    from railflex.cli import main
+
+    assert main(["ride-psd", "--json", "--channels", "vertical", "--lmin", "3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["wavelength_band_m"] == [3.0, 150.0] and out["actuator_force_rms_n"] is None
+    assert set(out["weighted_rms"]) == {f"{s}_{p}" for s in ("bogie1", "mid", "bogie2") for p in ("left", "centre", "right")}
+    assert out["band_shares"]["mid_centre"]["7-11"] < 0.15
+    assert sum(out["band_shares"]["mid_centre"].values()) == pytest.approx(1.0, abs=0.01)
+
+
+def test_ride_psd_rejects_unknown_case():
+    from railflex.scenarios.metro_ride import metro_ride
+
+    with pytest.raises(InputError, match="case"):
+        metro_ride("nope")
