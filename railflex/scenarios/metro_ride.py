@@ -23,6 +23,15 @@ What it showed (nominal, "high", 22.22 m/s, all three channels; weighted RMS wit
   vertical 0.8 kN. The force goes into the torsion and diagonal distortion driven by the track's
   cross-level, a third of it below 7 Hz (quasi-static twist the modal velocity feedback also
   damps), which is why every controlled time-domain run saturates.
+- the anti-roll bars decide much of that: ``metro_params`` gives each bar 1.5e6 N m/rad torsional
+  stiffness on 0.5 m levers with links at +-1.25 m, i.e. 37.5 MN m/rad of roll stiffness per
+  bogie, eight times the primary roll stiffness (4.4 MN m/rad), so bogie and car body roll
+  together (car-body roll 2.0 Hz; flexibility coefficient s = 0.04 from the static linear
+  response to a canted track). With 0.1e6 / 0.05e6 N m/rad (roll 1.41 / 1.23 Hz, s = 0.06 / 0.08)
+  the side points fall from 0.26-0.30 to 0.19-0.23 / 0.17-0.20 m/s^2, the ZRoB demand to 9-20 /
+  7-17 kN RMS, and the mid-car side gain grows from -28 % to -44 / -49 %; the centre points do
+  not change. The seed's suspension data are lost, so the shipped value is kept; the bars are
+  the first parameter to revisit when a vehicle's data are known.
 
 Public names: :func:`metro_ride`, :func:`register`.
 """

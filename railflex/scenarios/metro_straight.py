@@ -32,6 +32,13 @@ with observer, < 25 kN without; see :mod:`railflex.scenarios.metro_common` for t
 budget: the design demands several times the stacks' voltage range); peak dynamic stroke 69 /
 76 um (seed < 100 um; 25 um with the earlier 0.4 m spans).
 
+Frequency domain (``railflex ride-psd``, :mod:`railflex.scenarios.metro_ride`; the linearised
+vehicle reproduces these uncontrolled weighted RMS values within 3 %): the balance of the two
+bands mid-car is set by the shortest track wavelength, which the seed does not state (1-150 m
+here: 81 % of mid_centre's weighted power at 7-11 Hz; 3-150 m: 8 %, mid_centre 0.058 m/s^2 and
+no control gain), and the side points and the stack demand by the cross-level channel through
+the anti-roll bars (see that module for the measured sensitivities).
+
 Time step (12 s, nominal): 0.125, 0.25, 0.5 and 1 ms give the same weighted RMS at all nine
 points within 0.001 m/s^2 (< 0.5 %), uncontrolled and controlled, so 1 ms is the default (with
 the floor accelerations recorded at 1 kHz as two-interval means,
