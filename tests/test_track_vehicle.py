@@ -60,16 +60,16 @@ def metro_free():
 
     params = metro_params()
     body = load_body("metro-carbody")
-    return params, lambda: build_vehicle(params, body, options=BuildOptions(mode="free"))
+    return params, lambda timestep=1e-3: build_vehicle(params, body, options=BuildOptions(mode="free", timestep=timestep))
 
 
-def _run_metro(metro_free, track, speed, duration, *, origin=30.0, irregularities=None, record_every=5):
+def _run_metro(metro_free, track, speed, duration, *, origin=30.0, irregularities=None, record_every=5, timestep=1e-3):
     from railflex.mjcf.simulate import Simulation
     from railflex.track import WHEEL_OUTPUTS, WheelRailContact
     from railflex.track.rig import rolling_qvel
 
     params, build = metro_free
-    vehicle = build()
+    vehicle = build(timestep)
     contact = WheelRailContact("wr", WHEELSETS, track, irregularities=irregularities, origin_s_m=origin,
                                travel_direction="-x")
     sim = Simulation(vehicle, force_elements=[contact])  # mode "free": settles on the rails
@@ -91,7 +91,10 @@ def test_free_metro_vehicle_starts_in_equilibrium(metro_free, where, speed, dura
     from railflex.track import seed_curve, straight_track
 
     track = straight_track(400.0) if where == "straight" else seed_curve()
-    wheels, weight, contact = _run_metro(metro_free, track, speed, duration)
+    # standstill: the creepages' speed floor (v_min = 1 m/s) makes the creep forces a stiff
+    # damper that the explicit 1 ms step does not resolve below 2 m/s (railflex.track.contact);
+    # 0.5 ms does (the first-20 ms wheel-load spike of 7 % at 1 ms is 0.1 % at 0.5 ms)
+    wheels, weight, contact = _run_metro(metro_free, track, speed, duration, timestep=1e-3 if speed >= 2.0 else 5e-4)
     q = wheels[:, :, 0]
     assert q[0].sum() == pytest.approx(weight, rel=2e-3)
     np.testing.assert_allclose(q[0, 0::2], q[0, 1::2], rtol=1e-3)  # left = right on straight track

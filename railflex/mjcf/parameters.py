@@ -101,7 +101,11 @@ def metro_params() -> VehicleParams:
             bumpstop_clearance=0.03,
             bumpstop_penetration=(0.0, 0.01, 0.02, 0.03),
             bumpstop_force=(0.0, 2.0e3, 8.0e3, 40.0e3),
-            anti_roll_stiffness=1.5e6,
+            # solid steel torsion bar, d = 60 mm, 2.0 m between the arms: k_t = G pi d^4 / (32 L)
+            # = 79.3e9 * pi * 0.06^4 / 64 = 5.04e4 N m/rad; with 0.5 m arms and links at +-1.25 m
+            # the roll stiffness per bogie is k_t (2 * 1.25 / 0.5)^2 = 1.26 MN m/rad (the
+            # earlier 1.5e6 N m/rad would be a 140 mm bar, 37.5 MN m/rad of roll stiffness)
+            anti_roll_stiffness=5.04e4,
             anti_roll_lever=0.5,
             anti_roll_semi_spacing=1.25,
             traction_rod_stiffness=5e6,

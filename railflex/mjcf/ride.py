@@ -35,8 +35,9 @@ the modal coordinates of the design modes: the ideal ZRoB without filters, sampl
 voltage limits, i.e. what the design asks of the actuators (:attr:`RidePSD.force_psd`).
 
 Measured (metro-straight nominal, ERRI B176 "high", 22.22 m/s, 1-150 m, uncontrolled): the
-weighted RMS of every floor point is within 3 % of the 36 s MuJoCo run (tests/test_mjcf_ride.py
-checks a shorter run), band by band within about 10 %.
+weighted RMS is within 2 % of the 36 s MuJoCo run at the centre points and within 4 % for the
+mean of each left/right pair (tests/test_mjcf_ride.py), band by band within about 10-20 %
+(one realisation's few low-frequency harmonics scatter).
 
 Public names: :class:`TrackStateSpace`, :func:`track_state_space`, :func:`with_state_feedback`,
 :class:`RidePSD`, :func:`ride_psd`, :data:`TRACK_CHANNELS`.

@@ -23,7 +23,7 @@
   N kg^-1/2; measured with the earlier 0.4 m actuator spans: the shipped 1.2 m spans give each
   stack a longer modal lever, and the loop still saturates, peak 25.4 kN in every controlled
   metro-straight run; the linear ideal ZRoB of :mod:`railflex.scenarios.metro_ride` asks
-  14-32 kN RMS per stack with the 1.2 m spans, 28.6 of a4's 32 kN from the cross-level channel
+  7-17 kN RMS per stack with the 1.2 m spans, mostly from the cross-level and alignment channels
   through torsion and distortion). The loop therefore runs saturated most of the time. Two runtime choices make
   that saturation benign (defaults): ``saturation = "scale"`` scales the command vector as
   a whole, so the modal force keeps its design direction (per-actuator clipping bent it

@@ -5,12 +5,15 @@ R = 250 m with 0.15 m cant, 50 m transition, 150 m straight; v = 22.22 m/s (abou
 unbalanced lateral acceleration); synthetic ERRI B176 "high" irregularities (vertical,
 alignment, cross-level; wavelengths 1-150 m as in metro-straight: with the synthesis default of
 3-150 m nothing above 7.4 Hz reached the car body, uncontrolled mid_centre 0.067 m/s^2 and no
-control gain, now 0.146 -> 0.085 under ZRmB, Y/Q 0.786 vs 0.785 at wheelset 1 right), faded in over 20 m just ahead of the leading wheelset (the vehicle
+control gain, now 0.146 -> 0.079 under ZRmB; Y/Q of wheelset 1 right 0.652 uncontrolled vs
+0.596 under ZRmB, within the time-step scatter of that wheel's flange contact, 0.616-0.669, see
+:mod:`railflex.track.contact`), faded in over 20 m just ahead of the leading wheelset (the vehicle
 starts on the perfect rails of its static equilibrium and is on the full irregularities from
 t = 1.6 s; without the fade the rails under the wheels step by up to 5 mm at t = 0, the impact
 rings the car body's 8.6 Hz bending well into the metrics and makes them depend on the time
 step: see :class:`~railflex.track.WheelRailContact`; measured: mid-car weighted RMS 0.135 /
-0.159 / 0.283 m/s^2 at 0.125 / 0.25 / 0.5 ms before, 0.0668 / 0.0676 / 0.0666 with the fade).
+0.159 / 0.283 m/s^2 at 0.125 / 0.25 / 0.5 ms before, 0.0668 / 0.0676 / 0.0666 with the fade; 3-150 m
+and the earlier anti-roll bars; now 0.1452 / 0.1459 / 0.1455).
 The vehicle runs with free wheelsets on the wheel-rail contact of railflex.track (S1002 on
 UIC60 1:40, table for the metro's 0.42 m wheels), starting at s = 30 m on the first straight,
 settled on the rails by railflex.mjcf when it can (else it settles dynamically, the notes say

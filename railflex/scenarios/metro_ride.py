@@ -9,8 +9,9 @@ and, with ``control="full_state"``, the ideal linear ZRoB (the nominal design's 
 feedback without filters, sampling or voltage limits) with the RMS actuator force it asks
 for. About a second per case instead of a minute of time-domain simulation.
 
-What it showed (nominal, "high", 22.22 m/s, all three channels; weighted RMS within 3 % of the
-36 s time-domain run at every floor point):
+What it showed (nominal, "high", 22.22 m/s, all three channels; against the 36 s time-domain
+run the weighted RMS agrees within 2 % at the centre points and 4 % for the mean of each
+left/right pair -- one realisation's left and right differ by up to 6 %, the linear PSDs do not):
 
 - wavelength band 1-150 m: mid_centre 0.136 m/s^2, 81 % of its weighted power at 7-11 Hz
   (the car-body modes), 12 % at 0-2.5 Hz; bogie centres 70-77 % at 0-2.5 Hz. With 3-150 m
@@ -18,20 +19,17 @@ What it showed (nominal, "high", 22.22 m/s, all three channels; weighted RMS wit
   the first bending at 8.6 Hz) mid_centre falls to 0.058 m/s^2 with 8 % at 7-11 Hz. The seed's
   "similar order of magnitude" of the two bands mid-car lies between these, so the shortest
   wavelength of the seed's SIMPACK irregularities (not stated) decides the mid-car gain.
-- the ideal ZRoB asks 14-32 kN RMS per stack with 1-150 m (8-19 kN with 3-150 m) against the
-  stacks' 25.4 kN peak; per channel (stack a4, 1-150 m): cross-level 28.6 kN, alignment 14.4 kN,
-  vertical 0.8 kN. The force goes into the torsion and diagonal distortion driven by the track's
-  cross-level, a third of it below 7 Hz (quasi-static twist the modal velocity feedback also
-  damps), which is why every controlled time-domain run saturates.
-- the anti-roll bars decide much of that: ``metro_params`` gives each bar 1.5e6 N m/rad torsional
-  stiffness on 0.5 m levers with links at +-1.25 m, i.e. 37.5 MN m/rad of roll stiffness per
-  bogie, eight times the primary roll stiffness (4.4 MN m/rad), so bogie and car body roll
-  together (car-body roll 2.0 Hz; flexibility coefficient s = 0.04 from the static linear
-  response to a canted track). With 0.1e6 / 0.05e6 N m/rad (roll 1.41 / 1.23 Hz, s = 0.06 / 0.08)
-  the side points fall from 0.26-0.30 to 0.19-0.23 / 0.17-0.20 m/s^2, the ZRoB demand to 9-20 /
-  7-17 kN RMS, and the mid-car side gain grows from -28 % to -44 / -49 %; the centre points do
-  not change. The seed's suspension data are lost, so the shipped value is kept; the bars are
-  the first parameter to revisit when a vehicle's data are known.
+- the ideal ZRoB asks 7-17 kN RMS per stack with 1-150 m (3-7 kN with 3-150 m, where it gains
+  only 5 % mid-car) against the stacks' 25.4 kN peak; per channel (stack a4, 1-150 m):
+  cross-level 13.8 kN, alignment 9.9 kN, vertical 0.8 kN. The force goes into the torsion and
+  diagonal distortion driven by the track's cross-level and alignment, so the controlled
+  time-domain runs with 1-150 m saturate at the peaks.
+- the anti-roll bars matter: with the earlier 1.5e6 N m/rad torsion bar (37.5 MN m/rad of roll
+  stiffness per bogie, eight times the primary's 4.4 MN m/rad; car-body roll 2.0 Hz, flexibility
+  coefficient s = 0.04 from the static linear response to a canted track) the side points were
+  0.26-0.30 m/s^2 and the ZRoB demand 14-32 kN RMS; the solid 60 mm bar of ``metro_params``
+  (1.26 MN m/rad, roll 1.23 Hz, s = 0.08) gives 0.17-0.20 m/s^2 and 7-17 kN. The centre points
+  do not depend on the bars.
 
 Public names: :func:`metro_ride`, :func:`register`.
 """

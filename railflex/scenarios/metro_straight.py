@@ -14,47 +14,42 @@ The passenger cases add the 45 standing passengers as bodies with a compiled flo
 force element (:mod:`railflex.passengers.bodies`), so they also run in the compiled loop.
 
 Measured (36 s, seed 1, 1 ms step, ISO 2631 Wk weighted RMS of a_z in m/s^2, uncontrolled ->
-ZRoB / ZRmB; 1.2 m actuator spans, :mod:`railflex.carbody.metro_fe`): nominal mid_centre 0.134
--> 0.069 / 0.073 (-49 / -46 %), mid sides 0.301 -> 0.226 / 0.247, bogie 1 centre 0.097 -> 0.094
-/ 0.094, bogie 1 sides 0.262 -> 0.224 / 0.234, bogie 2 centre 0.088 -> 0.086 / 0.086, bogie 2
-sides 0.258 -> 0.220 / 0.231 (-15 / -10 %). Against the seed: mid-car gains more than its "up to
+ZRoB / ZRmB; 1.2 m actuator spans, :mod:`railflex.carbody.metro_fe`; anti-roll bars of
+:func:`railflex.mjcf.parameters.metro_params`): nominal mid_centre 0.134 -> 0.066 / 0.069
+(-51 / -49 %), mid sides 0.197 / 0.201 -> 0.104 / 0.108 and 0.111 / 0.115 (-47 / -43 %), bogie 1
+centre 0.097 -> 0.094 / 0.094, bogie 1 sides 0.157 / 0.167 -> 0.118 / 0.129 and 0.123 / 0.134
+(-24 / -21 %), bogie 2 centre 0.088 -> 0.086 / 0.086, bogie 2 sides 0.162 / 0.160 -> 0.117 /
+0.116 and 0.124 / 0.122 (-28 / -23 %). Against the seed: mid-car gains more than its "up to
 about 35 %"; over bogie 1 the centre is unchanged as in the seed, but the side points gain like
 those over bogie 2; over bogie 2 the seed finds a gain like mid-car, we find it only at the side
 points (torsion, distortion), not at the centre: our car body's first vertical bending has its
 nodes at x = -5.4 / +5.4 m, just inboard of the bogie pivots (+-6.3 m), and 0.19 of its mid-car
-amplitude at both pivots, so the elastic share over the bogie centres is small; the seed's end
-car is evidently far more asymmetric. (Measured on the FE model: a 3500 kg cab instead of
-1200 kg, same total mass, moves the node onto bogie 1 (seed: "practically no" elastic share over
-bogie 1 centre) but raises the amplitude over bogie 2 only to 0.225, 0.25 with the doors moved
-0.8 m to the rear; not adopted, it would need a new calibration of the car body and its
-variants.) The 12 stacks saturate (peak 25.4 kN in every controlled run; the seed: < 10 kN
-with observer, < 25 kN without; see :mod:`railflex.scenarios.metro_common` for the authority
-budget: the design demands several times the stacks' voltage range); peak dynamic stroke 69 /
-76 um (seed < 100 um; 25 um with the earlier 0.4 m spans).
+amplitude at both pivots, so the elastic share over the bogie centres is small (8-10 % of their
+weighted power at 7-11 Hz, ``railflex ride-psd``); the seed's end car is evidently far more
+asymmetric. (Measured on the FE model: a heavier cab and front end move the node onto bogie 1
+but raise the amplitude over bogie 2 only to 0.24, and the controlled runs got worse; see
+:mod:`railflex.carbody.metro_fe`.) The 12 stacks saturate (peak 25.4 kN in every controlled
+run but stiff2; the seed: < 10 kN with observer, < 25 kN without; the linear design asks 7-17
+kN RMS per stack, see :mod:`railflex.scenarios.metro_common`); peak dynamic stroke 65 / 66 um
+(seed < 100 um).
 
-Frequency domain (``railflex ride-psd``, :mod:`railflex.scenarios.metro_ride`; the linearised
-vehicle reproduces these uncontrolled weighted RMS values within 3 %): the balance of the two
-bands mid-car is set by the shortest track wavelength, which the seed does not state (1-150 m
-here: 81 % of mid_centre's weighted power at 7-11 Hz; 3-150 m: 8 %, mid_centre 0.058 m/s^2 and
-no control gain), and the side points and the stack demand by the cross-level channel through
-the anti-roll bars (see that module for the measured sensitivities).
-
-Time step (12 s, nominal): 0.125, 0.25, 0.5 and 1 ms give the same weighted RMS at all nine
-points within 0.001 m/s^2 (< 0.5 %), uncontrolled and controlled, so 1 ms is the default (with
-the floor accelerations recorded at 1 kHz as two-interval means,
-:func:`railflex.scenarios.vehicle_common.interval_mean_acceleration`, and decimated to
-500 Hz). An earlier note found the saturated controlled runs 1.3-7.6 % apart between 0.25 and
-1 ms: that was the point-sampled accelerations folding the actuators' zero-order-hold
-harmonics into the comfort band, not the integration.
+Time step (12 s, nominal): 0.25 and 1 ms give the same weighted RMS at all nine points within
+0.0004 m/s^2 (0.3 %), uncontrolled and ZRoB (with the earlier anti-roll bars 0.125-1 ms agreed
+within 0.5 %), so 1 ms is the default (with the floor accelerations recorded at 1 kHz as
+two-interval means, :func:`railflex.scenarios.vehicle_common.interval_mean_acceleration`, and
+decimated to 500 Hz). An earlier note found the saturated controlled runs 1.3-7.6 % apart
+between 0.25 and 1 ms: that was the point-sampled accelerations folding the actuators'
+zero-order-hold harmonics into the comfort band, not the integration.
 
 Plant variants (36 s, same controller, designed on the nominal empty car; mid_centre / mid_left,
-uncontrolled -> ZRoB / ZRmB): stiff1 0.099 -> 0.068 / 0.070, 0.259 -> 0.239 / 0.259 (works
-mid-car, not at the mid-car side walls); stiff2 0.067 -> 0.061 / 0.062, 0.196 -> 0.180 / 0.183,
-every point within -9..+1 % (seed: "no gain, no harm"); lowered 0.159 -> 0.084 / 0.090, 0.287 ->
-0.278 / 0.285 (works mid-car, -47 % against the nominal's -49 %; the seed: works, sometimes
-better than nominal); load50 0.049 -> 0.046 / 0.046, 0.221 -> 0.203 / 0.216 and load100 0.036 ->
-0.036 / 0.036, 0.201 -> 0.191 / 0.200 (the passengers already damp the bending; the side
-points, torsion and distortion, still gain a little). The controller reads
+uncontrolled -> ZRoB / ZRmB): stiff1 0.099 -> 0.066 / 0.068, 0.132 -> 0.099 / 0.119 (works;
+the observer less at the mid-car side walls); stiff2 0.067 -> 0.061 / 0.062, 0.088 -> 0.073 /
+0.075, every point over the bogies within -2..0 % (seed: "no gain, no harm"; the stacks stay
+below 16.3 / 19.9 kN); lowered 0.159 -> 0.080 / 0.081, 0.179 -> 0.156 / 0.150 (works mid-car,
+and over bogie 2 better than the nominal, centre -14 % against -3 %: the seed's "sometimes
+better than nominal"); load50 0.049 -> 0.045 / 0.046, 0.109 -> 0.080 / 0.085 and load100
+0.036 -> 0.035 / 0.036, 0.086 -> 0.068 / 0.072 (the passengers already damp the bending; the
+side points, torsion and distortion, still gain). The controller reads
 each variant's modes in the nominal basis by a signed permutation
 (:func:`railflex.scenarios.metro_common.plant_basis`,
 :func:`railflex.scenarios.vehicle_common.modal_basis_map`); the sampled closed loops of all
@@ -62,6 +57,14 @@ four car bodies are stable (stability margin 1.68 / 1.80 / 1.94 / 1.57 1/s, nomi
 / stiff2 / lowered, :meth:`railflex.tuning.evaluate.Evaluator.stability_margins`). An
 earlier least-squares basis map made stiff2 limit-cycle at the side walls (mid_left 1.3 m/s^2).
 The whole study (6 cases x 3 variants x 36 s, with recording and figures) takes about 2 min.
+
+Frequency domain (``railflex ride-psd``, :mod:`railflex.scenarios.metro_ride`; the linearised
+vehicle reproduces these uncontrolled weighted RMS values within 2 % at the centre points and
+4 % for the left/right means): the balance of the two
+bands mid-car is set by the shortest track wavelength, which the seed does not state (1-150 m
+here: 81 % of mid_centre's weighted power at 7-11 Hz; 3-150 m: 8 %, mid_centre 0.058 m/s^2 and
+no control gain), and the side points and the stack demand by the cross-level channel through
+the anti-roll bars (see that module for the measured sensitivities).
 
 Public names: :class:`MetroStraightConfig`, :class:`MetroTrackConfig`, :func:`run`,
 :func:`run_metro_case`.

@@ -39,8 +39,9 @@ dt = 1 ms from 2 m/s up, a bogie at 22 m/s in R = 250 m at 1 ms; results at 0.2 
 agree. On the metro vehicle (railflex.scenarios.metro_curve: flexible car body, four free
 wheelsets, R 250 m at 22.22 m/s, ERRI B176 "high", irregularities faded in ahead of the
 vehicle with ``WheelRailContact(fade_in_m=...)``) the mid-car weighted RMS over 2-14 s is
-0.0668 / 0.0676 / 0.0666 / 0.0762 m/s^2 at 0.125 / 0.25 / 0.5 / 1 ms and the largest Y/Q
-0.784 / 0.784 / 0.782 / 0.775; on perfect rails (6 s) 0.125-0.5 ms agree to 0.03 %. Not
+0.1452 / 0.1459 / 0.1455 m/s^2 at 0.125 / 0.25 / 0.5 ms (wavelengths 1-150 m; with the earlier
+37.5 MN m/rad anti-roll bars and 3-150 m: 0.0668 / 0.0676 / 0.0666, 0.0762 at 1 ms, and the
+largest Y/Q 0.784 / 0.784 / 0.782 / 0.775); on perfect rails (6 s) 0.125-0.5 ms agree to 0.03 %. Not
 resolved by the explicit step: impacts. A run started on irregular rails as given (the
 static equilibrium is on perfect rails) puts each wheel up to 5 mm into or off its rail at
 t = 0 -- Q of MN in the first step, table flags, and a car-body response that depends on the
@@ -50,7 +51,11 @@ metro-curve: contact lost and regained every few ms at the flange root, u = 6-7 
 the contact angle rises from 0.5 to 1.23 rad within one 0.1 mm table cell): its Q peaks scatter
 with the step (263 / 431 / 228 / 1159 kN at 0.125 / 0.25 / 0.5 / 1 ms, penetration flag 4 at
 0.25 and 1 ms), the 2 m sliding-mean Y/Q of that wheel with them (0.540 / 0.622 / 0.542 / 0.579),
-and at 1 ms also the car body's 7-15 Hz band (2x). Irregularities beyond their sampled range
+and at 1 ms also the car body's 7-15 Hz band (2x). With the softer anti-roll bars of
+``metro_params`` (1.26 MN m/rad per bogie) and 1-150 m irregularities both leading outer wheels
+chatter near s = 181-183 m (raw Y/Q 2-3.2 for a few ms): the 2 m sliding-mean Y/Q of wheelset 1
+right is 0.669 / 0.616 / 0.652 and of wheelset 3 right 0.614 / 0.495 / 0.516 at 0.125 / 0.25 /
+0.5 ms, so Y/Q differences below about 10 % between runs are not resolved. Irregularities beyond their sampled range
 hold their end values.
 
 Per-wheel outputs (rows 2 i + 0 left, 2 i + 1 right -- left and right of the track, looking
