@@ -62,8 +62,9 @@ def test_recording_has_the_vehicle_in_3d(metro_folder):
 @pytest.mark.slow
 def test_plant_variants_follow_the_seed_with_the_nominal_controller(tmp_path):
     """Seed 10.3.2.1 with the controller designed on the nominal car: stiffened V1 still
-    works (mid-car gain), stiffened V2 gives no gain and does no harm (its modes are barely
-    excited), the lowered car gains mid-car like the nominal one (36 s: -40 vs -42 %). Guards the
+    works (mid-car gain), stiffened V2 gains little and does no harm (its modes are barely
+    excited; 36 s: mid-car sides -15..-17 % from a low 0.09 m/s^2, every other point within
+    -9..0 %), the lowered car gains mid-car like the nominal one (36 s: -50 vs -51 %). Guards the
     variants' mapping into the design basis (a wrong map made stiff2 limit-cycle: mid_left
     weighted RMS 1.3 vs 0.2 m/s^2 uncontrolled)."""
     run, _ = run_scenario("metro-straight", overrides=["duration=12", "settle=2", "cases=nominal,stiff1,stiff2,lowered",
@@ -74,6 +75,7 @@ def test_plant_variants_follow_the_seed_with_the_nominal_controller(tmp_path):
         unc, zrob = c["variants"]["uncontrolled"]["weighted_rms"], c["variants"]["full_state"]["weighted_rms"]
         ratio[case] = {p: zrob[p] / unc[p] for p in unc}
     assert ratio["stiff1"]["mid_centre"] < 0.85
-    assert all(0.85 < r < 1.05 for r in ratio["stiff2"].values()), ratio["stiff2"]
+    assert all(0.80 < r < 1.05 for r in ratio["stiff2"].values()), ratio["stiff2"]
+    assert all(0.9 < ratio["stiff2"][p] < 1.05 for p in ratio["stiff2"] if not p.startswith("mid")), ratio["stiff2"]
     assert ratio["lowered"]["mid_centre"] < 0.75 and ratio["nominal"]["mid_centre"] < 0.75
     assert all(r < 1.05 for case in ratio for r in ratio[case].values()), ratio
