@@ -153,3 +153,25 @@ def test_ride_psd_rejects_unknown_case():
 
     with pytest.raises(InputError, match="case"):
         metro_ride("nope")
+
+
+def test_per_mode_split_of_the_state_feedback(capsys):
+    """`ride-psd --control full_state --per-mode --json`: the feedback of each design mode alone.
+    Damping the first bending alone gives the mid-car centre of the full loop (its weighted
+    power is mostly the bending); the torsion and the distortion loops, antisymmetric, leave the
+    centre line as it is (equal mid_centre), and the bending loop is the cheap one."""
+    from railflex.cli import main
+
+    assert main(["ride-psd", "--json", "--control", "full_state", "--per-mode"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    split = out["per_mode"]
+    assert set(split) == {"vertical bending", "diagonal distortion", "torsion"}
+    closed = out["weighted_rms"]
+    vb, tor = split["vertical bending"], split["torsion"]
+    assert vb["weighted_rms"]["mid_centre"] < 0.7 * tor["weighted_rms"]["mid_centre"]
+    assert closed["mid_centre"] == pytest.approx(vb["weighted_rms"]["mid_centre"], rel=0.05)
+    assert tor["weighted_rms"]["mid_centre"] == pytest.approx(split["diagonal distortion"]["weighted_rms"]["mid_centre"],
+                                                              rel=1e-3)
+    for label in ("diagonal distortion", "torsion"):
+        assert len(split[label]["actuator_force_rms_n"]) == 12
+    assert max(vb["actuator_force_rms_n"]) < max(tor["actuator_force_rms_n"])

@@ -23,7 +23,11 @@ left/right pair -- one realisation's left and right differ by up to 6 %, the lin
   only 5 % mid-car) against the stacks' 25.4 kN peak; per channel (stack a4, 1-150 m):
   cross-level 13.8 kN, alignment 9.9 kN, vertical 0.8 kN. The force goes into the torsion and
   diagonal distortion driven by the track's cross-level and alignment, so the controlled
-  time-domain runs with 1-150 m saturate at the peaks.
+  time-domain runs with 1-150 m saturate at the peaks. Per design mode (``--per-mode``): the
+  bending loop alone costs 0.6-0.8 kN RMS per stack and gives the whole mid_centre gain (0.136
+  -> 0.064 m/s^2); the distortion and torsion loops cost 3-8 and 5-11 kN and give the side-point
+  gains: the sill stacks have 4-6 times less authority over them than over the bending (norms
+  of the velocity-gain columns 2155 / 9341 / 12999 V per unit of modal velocity).
 - the anti-roll bars matter: with the earlier 1.5e6 N m/rad torsion bar (37.5 MN m/rad of roll
   stiffness per bogie, eight times the primary's 4.4 MN m/rad; car-body roll 2.0 Hz, flexibility
   coefficient s = 0.04 from the static linear response to a canted track) the side points were
@@ -51,11 +55,13 @@ BANDS_HZ = ((0.0, 2.5), (2.5, 7.0), (7.0, 11.0), (11.0, 20.0), (20.0, 40.0))
 
 def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.22,
                channels=("vertical", "cross-level", "alignment"), wavelength_min_m: float = 1.0,
-               wavelength_max_m: float = 150.0, control: str = "none") -> dict:
+               wavelength_max_m: float = 150.0, control: str = "none", per_mode: bool = False) -> dict:
     """Frequency-domain ride of the metro vehicle (see the module docstring); a JSON-ready dict
     ``{case, level, speed, channels, wavelength_band_m, control, weighted_rms: {POINT}, rms:
     {POINT}, band_shares: {POINT: {"lo-hi": share}}, channel_weighted_rms: {CHANNEL: {POINT}},
-    actuator_force_rms_n: [..] | null}``."""
+    actuator_force_rms_n: [..] | null}``; with ``per_mode`` (needs ``control="full_state"``) also
+    ``per_mode: {LABEL: {weighted_rms: {POINT}, actuator_force_rms_n: [..]}}``, the feedback of
+    one design mode alone: what damping each mode costs and gives."""
     from railflex.mjcf.build import BuildOptions
     from railflex.mjcf.ride import ride_psd, track_state_space, with_state_feedback
     from railflex.scenarios.metro_common import METRO_CASES, MetroControlConfig, metro_case_vehicle, metro_design, plant_basis
@@ -66,14 +72,19 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
         raise InputError(f"level: expected 'low' or 'high', got {level!r}")
     if control not in ("none", "full_state"):
         raise InputError(f"control: expected 'none' or 'full_state', got {control!r}")
+    if per_mode and control != "full_state":
+        raise InputError("per_mode: expected control='full_state' (the per-mode split of the state feedback)")
     design = metro_design(MetroControlConfig())
     vehicle, externals, _ = metro_case_vehicle(design, case, options=BuildOptions(), variant="uncontrolled")
-    ss = track_state_space(vehicle, externals=externals)
+    open_loop = track_state_space(vehicle, externals=externals)
+    ss = open_loop
+    track = dict(spectrum=f"erri-b176-{level}", speed=speed, channels=tuple(channels),
+                 wavelength_min_m=wavelength_min_m, wavelength_max_m=wavelength_max_m)
+    fb = design["feedback"]
+    basis = plant_basis(design, vehicle)
     if control == "full_state":
-        fb = design["feedback"]
-        ss = with_state_feedback(ss, vehicle, fb.K, fb.modes, basis=plant_basis(design, vehicle))
-    res = ride_psd(ss, spectrum=f"erri-b176-{level}", speed=speed, channels=tuple(channels),
-                   wavelength_min_m=wavelength_min_m, wavelength_max_m=wavelength_max_m)
+        ss = with_state_feedback(open_loop, vehicle, fb.K, fb.modes, basis=basis)
+    res = ride_psd(ss, **track)
     wrms = res.rms()
     bands = {f"{lo:g}-{hi:g}": res.band_power(lo, hi) for lo, hi in BANDS_HZ}
     shares = {p: {b: (v[p] / wrms[p] ** 2 if wrms[p] > 0 else 0.0) for b, v in bands.items()} for p in res.floor_names}
@@ -83,16 +94,29 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
     w2 = np.abs(weighting_response("Wk", f)) ** 2
     by = {ch: {p: float(np.sqrt(np.trapezoid(P[i] * w2, f))) for i, p in enumerate(res.floor_names)}
           for ch, P in res.by_channel.items()}
-    return {"case": case, "level": level, "speed": float(speed), "channels": list(channels),
+    split = None
+    if per_mode:
+        split, r = {}, len(fb.modes)
+        for k, m in enumerate(fb.modes):
+            K = np.zeros_like(fb.K)
+            K[:, [k, r + k]] = fb.K[:, [k, r + k]]
+            one = ride_psd(with_state_feedback(open_loop, vehicle, K, fb.modes, basis=basis), **track)
+            split[design["body"].labels[m]] = {"weighted_rms": one.rms(),
+                                               "actuator_force_rms_n": [float(v) for v in one.force_rms()]}
+    out = {"case": case, "level": level, "speed": float(speed), "channels": list(channels),
             "wavelength_band_m": [float(wavelength_min_m), float(wavelength_max_m)], "control": control,
             "weighted_rms": wrms, "rms": res.rms(weighting=None), "band_shares": shares,
             "channel_weighted_rms": by,
             "actuator_force_rms_n": [float(v) for v in res.force_rms()] if control == "full_state" else None}
+    if split is not None:
+        out["per_mode"] = split
+    return out
 
 
 def _cmd(args: argparse.Namespace) -> int:
     out = metro_ride(args.case, level=args.level, speed=args.speed, channels=tuple(args.channels),
-                     wavelength_min_m=args.lmin, wavelength_max_m=args.lmax, control=args.control)
+                     wavelength_min_m=args.lmin, wavelength_max_m=args.lmax, control=args.control,
+                     per_mode=args.per_mode)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -104,6 +128,10 @@ def _cmd(args: argparse.Namespace) -> int:
         print(f"{p:14s} {v:8.4f} {out['rms'][p]:8.4f}  " + " ".join(f"{out['band_shares'][p][b]:9.2f}" for b in names))
     if out["actuator_force_rms_n"] is not None:
         print("actuator force RMS (kN): " + " ".join(f"{v / 1e3:.1f}" for v in out["actuator_force_rms_n"]))
+    for label, one in out.get("per_mode", {}).items():
+        w = one["weighted_rms"]
+        print(f"{label} alone: force RMS (kN) " + " ".join(f"{v / 1e3:.1f}" for v in one["actuator_force_rms_n"])
+              + "; Wk RMS " + " ".join(f"{p} {w[p]:.4f}" for p in ("bogie1_left", "mid_centre", "mid_left", "bogie2_left")))
     return 0
 
 
@@ -122,5 +150,7 @@ def register(subparsers) -> None:
     p.add_argument("--lmax", type=float, default=150.0, help="longest wavelength, m (default 150)")
     p.add_argument("--control", default="none", choices=("none", "full_state"),
                    help="full_state: the ideal linear ZRoB of the nominal design")
+    p.add_argument("--per-mode", action="store_true",
+                   help="with --control full_state: also the feedback of each design mode alone")
     p.add_argument("--json", action="store_true", help="print the result object as JSON")
     p.set_defaults(func=_cmd)
