@@ -156,7 +156,8 @@ def test_ride_psd_rejects_unknown_case():
 
 
 def test_per_mode_split_of_the_state_feedback(capsys):
-    """`ride-psd --control full_state --per-mode --json`: the feedback of each design mode alone.
+    """`ride-psd --control full_state --per-mode --json` (ZRoB with the runtime filters): the
+    feedback of each design mode alone.
     Damping the first bending alone gives the mid-car centre of the full loop (its weighted
     power is mostly the bending); the torsion and the distortion loops, antisymmetric, leave the
     centre line as it is (equal mid_centre), and the bending loop is the cheap one."""
@@ -175,3 +176,43 @@ def test_per_mode_split_of_the_state_feedback(capsys):
     for label in ("diagonal distortion", "torsion"):
         assert len(split[label]["actuator_force_rms_n"]) == 12
     assert max(vb["actuator_force_rms_n"]) < max(tor["actuator_force_rms_n"])
+
+
+def test_linear_runtime_loop_matches_the_sampled_time_domain_loop():
+    """ZRoB and ZRmB with the runtime's filters (with_runtime_controller) against the sampled
+    1 kHz controller in 36 s of MuJoCo, on track mild enough that the stacks never saturate
+    (ERRI B176 "low" at 11.11 m/s, three channels; peaks 11.5 / 20.4 kN): weighted RMS within
+    4 % at the centre points and the left/right means (measured: 2.5 %), actuator force RMS
+    within 8 % (ZRoB, measured 5 %) and 15 % (ZRmB, measured 10 %: the continuous observer gain
+    stands in for the runtime's sampled Kalman gain)."""
+    from dataclasses import replace
+
+    from railflex.mjcf.ride import ride_psd, track_state_space, with_runtime_controller
+    from railflex.scenarios.metro_common import metro_design
+    from railflex.scenarios.metro_straight import MetroStraightConfig, run_metro_case
+    from railflex.scenarios.vehicle_common import track_input
+
+    base = MetroStraightConfig(cases=("nominal",), variants=("full_state", "observer"))
+    cfg = replace(base, track=replace(base.track, level="low", speed=11.11))
+    design = metro_design(cfg.control)
+    t, c = cfg.track, cfg.control
+    trk, _ = track_input(spectrum=f"erri-b176-{t.level}", speed=t.speed, duration=cfg.duration, seed=cfg.seed,
+                         channels=t.channels, wavelength_min_m=t.wavelength_min_m, wavelength_max_m=t.wavelength_max_m)
+    start = int(round(cfg.settle * cfg.output_rate_hz))
+    for variant, tol_force in (("full_state", 0.08), ("observer", 0.15)):
+        series, metrics, vehicle, out = run_metro_case(cfg, design, "nominal", variant, track=trk, progress=False, desc="")
+        assert metrics["actuator_force_max_n"] < 0.95 * 25.38e3  # unsaturated: the linear loop applies
+        ss = with_runtime_controller(track_state_space(vehicle), vehicle, design["feedback"],
+                                     observer=design["observer"] if variant == "observer" else None,
+                                     sensor_lowpass_hz=c.lowpass_hz, highpass_hz=c.highpass_hz,
+                                     output_lowpass_hz=c.output_lowpass_hz)
+        res = ride_psd(ss, spectrum=f"erri-b176-{t.level}", speed=t.speed, channels=t.channels,
+                       wavelength_min_m=t.wavelength_min_m, wavelength_max_m=t.wavelength_max_m)
+        lin, td = res.rms(), metrics["weighted_rms"]
+        for sec in ("bogie1", "mid", "bogie2"):
+            assert lin[f"{sec}_centre"] == pytest.approx(td[f"{sec}_centre"], rel=0.04), (variant, sec)
+            side = 0.5 * (td[f"{sec}_left"] + td[f"{sec}_right"])
+            assert lin[f"{sec}_left"] == pytest.approx(side, rel=0.04), (variant, sec)
+        F = np.asarray(out["actuator_force"])[start:]
+        f_td = np.sqrt(np.mean((F - F.mean(axis=0)) ** 2, axis=0))
+        np.testing.assert_allclose(res.force_rms(), f_td, rtol=tol_force, err_msg=variant)

@@ -33,6 +33,11 @@ uses). The channels are independent realisations (as in the synthesis), so
 Optional linear state feedback (:func:`with_state_feedback`) closes ``u = -K [q_d; q_d']`` on
 the modal coordinates of the design modes: the ideal ZRoB without filters, sampling or
 voltage limits, i.e. what the design asks of the actuators (:attr:`RidePSD.force_psd`).
+:func:`with_runtime_controller` closes the runtime controller's chain instead (sensor
+low-pass, LQ observer on reduced-C signals, state high-pass, command low-pass) as continuous
+states: where the stacks do not saturate it matches the sampled 1 kHz loop of the
+time-domain run (weighted RMS within 2.5 %, force RMS within 5 % ZRoB / 10 % ZRmB, measured on
+ERRI "low" at 11.11 m/s).
 
 Measured (metro-straight nominal, ERRI B176 "high", 22.22 m/s, 1-150 m, uncontrolled): the
 weighted RMS is within 2 % of the 36 s MuJoCo run at the centre points and within 4 % for the
@@ -40,7 +45,7 @@ mean of each left/right pair (tests/test_mjcf_ride.py), band by band within abou
 (one realisation's few low-frequency harmonics scatter).
 
 Public names: :class:`TrackStateSpace`, :func:`track_state_space`, :func:`with_state_feedback`,
-:class:`RidePSD`, :func:`ride_psd`, :data:`TRACK_CHANNELS`.
+:func:`with_runtime_controller`, :class:`RidePSD`, :func:`ride_psd`, :data:`TRACK_CHANNELS`.
 """
 
 from __future__ import annotations
@@ -53,7 +58,8 @@ import numpy as np
 
 from railflex.errors import InputError
 
-__all__ = ["TrackStateSpace", "track_state_space", "with_state_feedback", "RidePSD", "ride_psd", "TRACK_CHANNELS"]
+__all__ = ["TrackStateSpace", "track_state_space", "with_state_feedback", "with_runtime_controller", "RidePSD",
+           "ride_psd", "TRACK_CHANNELS"]
 
 #: irregularity channel -> (column of the wheelset input (y, z, roll), factor to the input)
 TRACK_CHANNELS: dict[str, tuple[int, float]] = {"alignment": (0, 1.0), "vertical": (1, 1.0), "cross-level": (2, 1.0 / 1.5)}
@@ -79,10 +85,6 @@ class TrackStateSpace:
     act_force: np.ndarray
     act_force_u: np.ndarray
     gain: np.ndarray
-
-    @property
-    def closed_loop(self) -> bool:
-        return bool(np.any(self.gain))
 
     def frequency_response(self, frequencies_hz, channel: str, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """(H_floor (nf, nfreq), H_force (n_act, nfreq)) complex: floor a_z (m/s^2) and actuator
@@ -182,6 +184,21 @@ def track_state_space(vehicle, *, externals=(), eps: float = 1e-6) -> TrackState
                            act_force=act_force, act_force_u=act_force_u, gain=np.zeros((n_act, n)))
 
 
+def _design_selector(ss: TrackStateSpace, vehicle, modes: Sequence[int], basis) -> np.ndarray:
+    """(2r, n) rows giving the design states (q_d, q_d') from the plant state."""
+    nm = vehicle.n_modes
+    P = np.eye(nm) if basis is None else np.asarray(basis, float)
+    if P.shape[1] != nm:
+        raise InputError(f"basis: expected {nm} columns (plant modes), got {P.shape}")
+    S = P[list(modes)]
+    r = len(modes)
+    sel = np.zeros((2 * r, ss.A.shape[0]))
+    dadr = np.asarray(vehicle.mode_dadr)
+    sel[:r, dadr] = S
+    sel[r:, ss.nv + dadr] = S
+    return sel
+
+
 def with_state_feedback(ss: TrackStateSpace, vehicle, K: np.ndarray, modes: Sequence[int], *, basis=None) -> TrackStateSpace:
     """Close ``u = -K [q_d; q_d']`` (volts) on the design modes ``modes`` (body mode indices;
     ``basis`` (n_design_body_modes, n_plant_modes) maps the plant's modal coordinates into
@@ -191,17 +208,113 @@ def with_state_feedback(ss: TrackStateSpace, vehicle, K: np.ndarray, modes: Sequ
     r = len(modes)
     if K.shape != (n_act, 2 * r):
         raise InputError(f"K: expected shape ({n_act}, {2 * r}), got {K.shape}")
-    nm = vehicle.n_modes
-    P = np.eye(nm) if basis is None else np.asarray(basis, float)
-    if P.shape[1] != nm:
-        raise InputError(f"basis: expected {nm} columns (plant modes), got {P.shape}")
-    S = P[list(modes)]  # (r, nm): design coordinates from the plant's modal coordinates
-    n = ss.A.shape[0]
-    sel = np.zeros((2 * r, n))
-    dadr = np.asarray(vehicle.mode_dadr)
-    sel[:r, dadr] = S
-    sel[r:, ss.nv + dadr] = S
-    return replace(ss, gain=K @ sel)
+    return replace(ss, gain=K @ _design_selector(ss, vehicle, modes, basis))
+
+
+def with_runtime_controller(ss: TrackStateSpace, vehicle, feedback, *, observer=None, basis=None,
+                            sensor_lowpass_hz: float | None = None, highpass_hz: float | None = None,
+                            output_lowpass_hz: float) -> TrackStateSpace:
+    """The runtime controller's signal chain (:mod:`railflex.control.runtime`) as continuous
+    linear states closed around the vehicle, without sampling and voltage limits.
+
+    ZRoB (``observer=None``): the true design states; ZRmB: the observer
+    ``x_hat' = A_o x_hat + B_o u + L (y_f - C_o x_hat - D_o u)`` fed with the reduced-C signals
+    ``y = C_r [q_d; q_d'] + D_r u`` (``feedback.model``'s C and D, the runtime's
+    ``sensor_source="reduced_c"``) through the first-order sensor low-pass. Then the first-order
+    high-pass on the states (``z' = -w_h z + x'``), ``v = -K z`` and the first-order command
+    low-pass ``u' = w_o (v - u)`` whose output u is the voltage (required: it is what makes u a
+    state). The continuous observer gain L stands in for the runtime's sampled Kalman gain.
+    Returns a TrackStateSpace on the augmented state (plant first) whose actuator force rows
+    read the voltage states.
+    """
+    if not (output_lowpass_hz and output_lowpass_hz > 0):
+        raise InputError(f"output_lowpass_hz: expected > 0 Hz (the command low-pass), got {output_lowpass_hz}")
+    K = np.asarray(feedback.K, float)
+    modes = tuple(feedback.modes)
+    n, na, r2 = ss.A.shape[0], ss.B_ctrl.shape[1], 2 * len(modes)
+    if K.shape != (na, r2):
+        raise InputError(f"feedback.K: expected shape ({na}, {r2}), got {K.shape}")
+    sel = _design_selector(ss, vehicle, modes, basis)
+    A, Bw, Bu = ss.A, ss.B_track, ss.B_ctrl
+    blocks = ["x"]
+    size = {"x": n}
+    if observer is not None:
+        C_r, D_r = np.asarray(feedback.model.C, float), np.asarray(feedback.model.D, float)
+        ns = C_r.shape[0]
+        if sensor_lowpass_hz:
+            blocks.append("yf")
+            size["yf"] = ns
+        blocks.append("xh")
+        size["xh"] = r2
+    if highpass_hz:
+        blocks.append("z")
+        size["z"] = r2
+    blocks.append("u")
+    size["u"] = na
+    off, o = {}, 0
+    for b in blocks:
+        off[b] = o
+        o += size[b]
+    N = o
+    Aa = np.zeros((N, N))
+    Ba = np.zeros((N, Bw.shape[1]))
+
+    def sl(b):
+        return slice(off[b], off[b] + size[b])
+
+    X, U = sl("x"), sl("u")
+    Aa[X, X] = A
+    Aa[X, U] = Bu
+    Ba[X] = Bw
+    # the state estimate s and its rate s' as rows over the augmented state (+ track input rows)
+    if observer is None:
+        s_rows = np.zeros((r2, N))
+        s_rows[:, X] = sel
+        sd_rows = np.zeros((r2, N))
+        sd_rows[:, X] = sel @ A
+        sd_rows[:, U] = sel @ Bu
+        sd_w = sel @ Bw
+    else:
+        y_rows = np.zeros((ns, N))
+        y_rows[:, X] = C_r @ sel
+        y_rows[:, U] = D_r
+        if "yf" in off:
+            w_lp = 2 * np.pi * sensor_lowpass_hz
+            Aa[sl("yf")] = w_lp * y_rows
+            Aa[sl("yf"), sl("yf")] -= w_lp * np.eye(ns)
+            yin = np.zeros((ns, N))
+            yin[:, sl("yf")] = np.eye(ns)
+        else:
+            yin = y_rows
+        Ao, Bo, Co, Do, L = (np.asarray(getattr(observer, k), float) for k in ("A", "B", "C", "D", "L"))
+        XH = sl("xh")
+        rows = L @ yin
+        rows[:, XH] += Ao - L @ Co
+        rows[:, U] += Bo - L @ Do
+        Aa[XH] = rows
+        s_rows = np.zeros((r2, N))
+        s_rows[:, XH] = np.eye(r2)
+        sd_rows = rows
+        sd_w = np.zeros((r2, Bw.shape[1]))
+    if "z" in off:
+        w_h = 2 * np.pi * highpass_hz
+        Z = sl("z")
+        Aa[Z] = sd_rows
+        Aa[Z, Z] -= w_h * np.eye(r2)
+        Ba[Z] = sd_w
+        f_rows = np.zeros((r2, N))
+        f_rows[:, Z] = np.eye(r2)
+    else:
+        f_rows = s_rows
+    w_o = 2 * np.pi * output_lowpass_hz
+    Aa[U] = -w_o * (K @ f_rows)
+    Aa[U, U] -= w_o * np.eye(na)
+    act_force = np.zeros((na, N))
+    act_force[:, X] = ss.act_force
+    act_force[:, U] = np.diag(ss.act_force_u)
+    return TrackStateSpace(A=Aa, B_track=Ba, B_ctrl=np.zeros((N, na)), J_floor=ss.J_floor, nv=ss.nv,
+                           wheelset_x=ss.wheelset_x, floor_names=ss.floor_names, act_force=act_force,
+                           act_force_u=np.zeros(na), gain=np.zeros((na, N)))
 
 
 @dataclass(frozen=True)

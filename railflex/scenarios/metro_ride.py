@@ -5,9 +5,13 @@
 floor PSDs for the ERRI B176 spectrum, speed, channels and wavelength band of the
 metro-straight configuration (:mod:`railflex.mjcf.ride`): ISO 2631 Wk weighted and plain RMS
 per floor point, the share of the weighted power per frequency band and per track channel,
-and, with ``control="full_state"``, the ideal linear ZRoB (the nominal design's modal velocity
-feedback without filters, sampling or voltage limits) with the RMS actuator force it asks
-for. About a second per case instead of a minute of time-domain simulation.
+and with a controller (``control``: "ideal" modal velocity feedback on the true states, or
+"full_state" / "observer", ZRoB / ZRmB with the runtime's filters and LQ observer) the RMS
+actuator force it asks for, without voltage limits. About a second per case instead of a
+minute of time-domain simulation; where the stacks do not saturate it agrees with the sampled
+time-domain loop (tests/test_mjcf_ride.py: ERRI "low" at 11.11 m/s, 36 s: weighted RMS within
+2.5 %, force RMS within 5 % for ZRoB and 10 % for ZRmB; vertical profile only at 22.22 m/s: 1.3 %
+and 0-2 %).
 
 What it showed (nominal, "high", 22.22 m/s, all three channels; against the 36 s time-domain
 run the weighted RMS agrees within 2 % at the centre points and 4 % for the mean of each
@@ -20,8 +24,12 @@ left/right pair -- one realisation's left and right differ by up to 6 %, the lin
   "similar order of magnitude" of the two bands mid-car lies between these, so the shortest
   wavelength of the seed's SIMPACK irregularities (not stated) decides the mid-car gain.
 - the ideal ZRoB asks 7-17 kN RMS per stack with 1-150 m (3-7 kN with 3-150 m, where it gains
-  only 5 % mid-car) against the stacks' 25.4 kN peak; per channel (stack a4, 1-150 m):
-  cross-level 13.8 kN, alignment 9.9 kN, vertical 0.8 kN. The force goes into the torsion and
+  only 5 % mid-car) against the stacks' 25.4 kN peak (ZRoB with the runtime filters: the same,
+  7.3-16.6 kN; ZRmB: 10-23 kN, 45 % of its force power below 2.5 Hz against 4 % for ZRoB -- the
+  LQ observer does not model the quasi-static forcing of torsion and distortion by the track,
+  which biases its velocity estimate at low frequency, and the first-order 1.675 Hz high-pass
+  only halves that at 1 Hz; the time-domain runs show the same, 30 % below 2.5 Hz); per channel
+  (stack a4, ideal, 1-150 m): cross-level 13.8 kN, alignment 9.9 kN, vertical 0.8 kN. The force goes into the torsion and
   diagonal distortion driven by the track's cross-level and alignment, so the controlled
   time-domain runs with 1-150 m saturate at the peaks. Per design mode (``--per-mode``): the
   bending loop alone costs 0.6-0.8 kN RMS per stack and gives the whole mid_centre gain (0.136
@@ -47,10 +55,13 @@ import numpy as np
 
 from railflex.errors import InputError
 
-__all__ = ["metro_ride", "register", "BANDS_HZ"]
+__all__ = ["metro_ride", "register", "BANDS_HZ", "CONTROLS"]
 
 #: frequency bands of the share table (Hz): secondary suspension, bogies, car-body modes, above
 BANDS_HZ = ((0.0, 2.5), (2.5, 7.0), (7.0, 11.0), (11.0, 20.0), (20.0, 40.0))
+
+
+CONTROLS = ("none", "ideal", "full_state", "observer")
 
 
 def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.22,
@@ -59,32 +70,46 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
     """Frequency-domain ride of the metro vehicle (see the module docstring); a JSON-ready dict
     ``{case, level, speed, channels, wavelength_band_m, control, weighted_rms: {POINT}, rms:
     {POINT}, band_shares: {POINT: {"lo-hi": share}}, channel_weighted_rms: {CHANNEL: {POINT}},
-    actuator_force_rms_n: [..] | null}``; with ``per_mode`` (needs ``control="full_state"``) also
-    ``per_mode: {LABEL: {weighted_rms: {POINT}, actuator_force_rms_n: [..]}}``, the feedback of
-    one design mode alone: what damping each mode costs and gives."""
+    actuator_force_rms_n: [..] | null}``.
+
+    ``control``: "none"; "ideal" -- ``u = -K [q_d; q_d']`` on the true states, no filters;
+    "full_state" / "observer" -- ZRoB / ZRmB with the runtime chain of metro-straight's
+    configuration (sensor low-pass, LQ observer, state high-pass, command low-pass;
+    :func:`railflex.mjcf.ride.with_runtime_controller`), without sampling and voltage limits.
+    ``per_mode`` (any control but "none") adds ``per_mode: {LABEL: {weighted_rms: {POINT},
+    actuator_force_rms_n: [..]}}``: the feedback of one design mode alone, what damping each
+    mode costs and gives.
+    """
     from railflex.mjcf.build import BuildOptions
-    from railflex.mjcf.ride import ride_psd, track_state_space, with_state_feedback
+    from railflex.mjcf.ride import ride_psd, track_state_space, with_runtime_controller, with_state_feedback
     from railflex.scenarios.metro_common import METRO_CASES, MetroControlConfig, metro_case_vehicle, metro_design, plant_basis
 
     if case not in METRO_CASES:
         raise InputError(f"case: expected one of {list(METRO_CASES)}, got {case!r}")
     if level not in ("low", "high"):
         raise InputError(f"level: expected 'low' or 'high', got {level!r}")
-    if control not in ("none", "full_state"):
-        raise InputError(f"control: expected 'none' or 'full_state', got {control!r}")
-    if per_mode and control != "full_state":
-        raise InputError("per_mode: expected control='full_state' (the per-mode split of the state feedback)")
-    design = metro_design(MetroControlConfig())
+    if control not in CONTROLS:
+        raise InputError(f"control: expected one of {list(CONTROLS)}, got {control!r}")
+    if per_mode and control == "none":
+        raise InputError("per_mode: expected a control other than 'none' (the per-mode split of the feedback)")
+    cc = MetroControlConfig()  # the shipped metro-straight controller settings
+    design = metro_design(cc)
     vehicle, externals, _ = metro_case_vehicle(design, case, options=BuildOptions(), variant="uncontrolled")
     open_loop = track_state_space(vehicle, externals=externals)
-    ss = open_loop
     track = dict(spectrum=f"erri-b176-{level}", speed=speed, channels=tuple(channels),
                  wavelength_min_m=wavelength_min_m, wavelength_max_m=wavelength_max_m)
-    fb = design["feedback"]
     basis = plant_basis(design, vehicle)
-    if control == "full_state":
-        ss = with_state_feedback(open_loop, vehicle, fb.K, fb.modes, basis=basis)
-    res = ride_psd(ss, **track)
+
+    def closed(feedback):
+        if control == "ideal":
+            return with_state_feedback(open_loop, vehicle, feedback.K, feedback.modes, basis=basis)
+        return with_runtime_controller(open_loop, vehicle, feedback,
+                                       observer=design["observer"] if control == "observer" else None, basis=basis,
+                                       sensor_lowpass_hz=cc.lowpass_hz, highpass_hz=cc.highpass_hz,
+                                       output_lowpass_hz=cc.output_lowpass_hz)
+
+    fb = design["feedback"]
+    res = ride_psd(open_loop if control == "none" else closed(fb), **track)
     wrms = res.rms()
     bands = {f"{lo:g}-{hi:g}": res.band_power(lo, hi) for lo, hi in BANDS_HZ}
     shares = {p: {b: (v[p] / wrms[p] ** 2 if wrms[p] > 0 else 0.0) for b, v in bands.items()} for p in res.floor_names}
@@ -94,21 +119,21 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
     w2 = np.abs(weighting_response("Wk", f)) ** 2
     by = {ch: {p: float(np.sqrt(np.trapezoid(P[i] * w2, f))) for i, p in enumerate(res.floor_names)}
           for ch, P in res.by_channel.items()}
-    split = None
+    out = {"case": case, "level": level, "speed": float(speed), "channels": list(channels),
+           "wavelength_band_m": [float(wavelength_min_m), float(wavelength_max_m)], "control": control,
+           "weighted_rms": wrms, "rms": res.rms(weighting=None), "band_shares": shares,
+           "channel_weighted_rms": by,
+           "actuator_force_rms_n": None if control == "none" else [float(v) for v in res.force_rms()]}
     if per_mode:
+        from dataclasses import replace
+
         split, r = {}, len(fb.modes)
         for k, m in enumerate(fb.modes):
             K = np.zeros_like(fb.K)
             K[:, [k, r + k]] = fb.K[:, [k, r + k]]
-            one = ride_psd(with_state_feedback(open_loop, vehicle, K, fb.modes, basis=basis), **track)
+            one = ride_psd(closed(replace(fb, K=K)), **track)
             split[design["body"].labels[m]] = {"weighted_rms": one.rms(),
                                                "actuator_force_rms_n": [float(v) for v in one.force_rms()]}
-    out = {"case": case, "level": level, "speed": float(speed), "channels": list(channels),
-            "wavelength_band_m": [float(wavelength_min_m), float(wavelength_max_m)], "control": control,
-            "weighted_rms": wrms, "rms": res.rms(weighting=None), "band_shares": shares,
-            "channel_weighted_rms": by,
-            "actuator_force_rms_n": [float(v) for v in res.force_rms()] if control == "full_state" else None}
-    if split is not None:
         out["per_mode"] = split
     return out
 
@@ -148,9 +173,10 @@ def register(subparsers) -> None:
     p.add_argument("--channels", nargs="+", default=["vertical", "cross-level", "alignment"], choices=list(TRACK_CHANNELS))
     p.add_argument("--lmin", type=float, default=1.0, help="shortest wavelength, m (default 1, as metro-straight)")
     p.add_argument("--lmax", type=float, default=150.0, help="longest wavelength, m (default 150)")
-    p.add_argument("--control", default="none", choices=("none", "full_state"),
-                   help="full_state: the ideal linear ZRoB of the nominal design")
+    p.add_argument("--control", default="none", choices=CONTROLS,
+                   help="ideal: u = -K x on the true states; full_state / observer: ZRoB / ZRmB with the runtime "
+                        "filters of metro-straight (linear, no sampling or voltage limits)")
     p.add_argument("--per-mode", action="store_true",
-                   help="with --control full_state: also the feedback of each design mode alone")
+                   help="with a --control: also the feedback of each design mode alone")
     p.add_argument("--json", action="store_true", help="print the result object as JSON")
     p.set_defaults(func=_cmd)
