@@ -28,7 +28,11 @@ left/right pair -- one realisation's left and right differ by up to 6 %, the lin
   7.3-16.6 kN; ZRmB: 10-23 kN, 45 % of its force power below 2.5 Hz against 4 % for ZRoB -- the
   LQ observer does not model the quasi-static forcing of torsion and distortion by the track,
   which biases its velocity estimate at low frequency, and the first-order 1.675 Hz high-pass
-  only halves that at 1 Hz; the time-domain runs show the same, 30 % below 2.5 Hz); per channel
+  only halves that at 1 Hz; the time-domain runs show the same, 30 % below 2.5 Hz. The bias
+  depends on the observer's signal-to-noise ratio ``control.observer_snr``: at 10 / 30 / 100 /
+  300 / 1000 the share below 2.5 Hz is 34 / 50 / 45 / 29 / 14 % and stack a4 asks 13.3 / 22.7 /
+  23.2 / 19.8 / 17.7 kN RMS for mid_centre 0.073 / 0.068 / 0.067 / 0.067 / 0.066 m/s^2; the
+  shipped 100 is kept, a tuning run may prefer more); per channel
   (stack a4, ideal, 1-150 m): cross-level 13.8 kN, alignment 9.9 kN, vertical 0.8 kN. The force goes into the torsion and
   diagonal distortion driven by the track's cross-level and alignment, so the controlled
   time-domain runs with 1-150 m saturate at the peaks. Per design mode (``--per-mode``): the
