@@ -130,6 +130,16 @@ def test_bad_inputs_name_the_field(metro):
         ride_psd(ss, spectrum="erri-b176-high", speed=22.22, wavelength_min_m=5.0, wavelength_max_m=3.0)
     with pytest.raises(InputError, match="channels"):
         ride_psd(ss, spectrum="erri-b176-high", speed=22.22, channels=())
+    from railflex.mjcf.ride import with_runtime_controller, with_state_feedback
+
+    _, vehicle, _ = metro
+    fb = design["feedback"]
+    with pytest.raises(InputError, match="output_lowpass_hz"):
+        with_runtime_controller(ss, vehicle, fb, output_lowpass_hz=None)
+    with pytest.raises(InputError, match="K: expected shape"):
+        with_state_feedback(ss, vehicle, fb.K[:, :2], fb.modes)
+    with pytest.raises(InputError, match="basis"):
+        with_state_feedback(ss, vehicle, fb.K, fb.modes, basis=np.eye(3))
     alone, _, _ = metro_case_vehicle(design, "nominal", options=BuildOptions(mode="carbody_alone"), variant="uncontrolled")
     with pytest.raises(InputError, match="kinematic"):
         track_state_space(alone)
