@@ -226,3 +226,29 @@ def test_linear_runtime_loop_matches_the_sampled_time_domain_loop():
         F = np.asarray(out["actuator_force"])[start:]
         f_td = np.sqrt(np.mean((F - F.mean(axis=0)) ** 2, axis=0))
         np.testing.assert_allclose(res.force_rms(), f_td, rtol=tol_force, err_msg=variant)
+
+
+def test_beam_vehicle_time_domain_matches_the_frequency_domain():
+    """beam-vehicle (seed 10.2) uncontrolled and with the rigid car body, 50 s at 35 m/s on
+    ERRI B176 "low" (vertical profile): the weighted RMS at the three beam points of the MuJoCo
+    run and of ride_psd agree within 3 % (measured: 0.7 %)."""
+    from railflex.mjcf.build import BuildOptions, build_vehicle
+    from railflex.mjcf.ride import ride_psd, track_state_space
+    from railflex.scenarios.beam_vehicle import build_case
+    from railflex.scenarios.runner import run_scenario
+
+    res, _ = run_scenario("beam-vehicle", overrides=["cases=nominal", "variants=uncontrolled,rigid"],
+                          recording=False, figures=False)
+    cfg = res.config
+    setup = build_case(cfg, "nominal")
+    for variant in ("uncontrolled", "rigid"):
+        vehicle = build_vehicle(setup["params"], setup["body"],
+                                options=BuildOptions(timestep=cfg.timestep, rigid=variant == "rigid"),
+                                floor_points=setup["points"])
+        lin = ride_psd(track_state_space(vehicle), spectrum=f"erri-b176-{cfg.track.level}", speed=cfg.track.speed,
+                       channels=("vertical",), wavelength_min_m=cfg.track.wavelength_min_m,
+                       wavelength_max_m=cfg.track.wavelength_max_m).rms()
+        td = res.metrics["cases"]["nominal"]["variants"][variant]["weighted_rms"]
+        assert set(td) == {"centre", "point2", "point3"}
+        for p, v in td.items():
+            assert lin[p] == pytest.approx(v, rel=0.03), (variant, p)
