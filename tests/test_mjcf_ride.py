@@ -252,3 +252,22 @@ def test_beam_vehicle_time_domain_matches_the_frequency_domain():
         assert set(td) == {"centre", "point2", "point3"}
         for p, v in td.items():
             assert lin[p] == pytest.approx(v, rel=0.03), (variant, p)
+
+
+def test_modal_and_direct_frequency_responses_agree(metro):
+    """The eigendecomposition path (default) against one dense solve per frequency, open and
+    with the runtime ZRmB chain closed: equal to 1e-9 of the largest response."""
+    from railflex.mjcf.ride import with_runtime_controller
+
+    design, vehicle, ss = metro
+    closed = with_runtime_controller(ss, vehicle, design["feedback"], observer=design["observer"],
+                                     sensor_lowpass_hz=190.0, highpass_hz=1.675, output_lowpass_hz=25.0)
+    f = np.array([0.3, 1.1, 4.0, 8.6, 9.3, 9.9, 17.0, 33.0])
+    for sys_ in (ss, closed):
+        for ch in ("vertical", "cross-level", "alignment"):
+            a, b = sys_.frequency_response(f, ch, 22.22), sys_.frequency_response(f, ch, 22.22, method="solve")
+            for x, y in zip(a, b):
+                if y.size:
+                    assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(y)), ch
+    with pytest.raises(InputError, match="method"):
+        ss.frequency_response(f, "vertical", 22.22, method="lu")

@@ -86,35 +86,52 @@ class TrackStateSpace:
     act_force_u: np.ndarray
     gain: np.ndarray
 
-    def frequency_response(self, frequencies_hz, channel: str, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    def frequency_response(self, frequencies_hz, channel: str, speed: float, *, method: str = "modal"
+                           ) -> tuple[np.ndarray, np.ndarray]:
         """(H_floor (nf, nfreq), H_force (n_act, nfreq)) complex: floor a_z (m/s^2) and actuator
-        force (N) per metre (per metre of cross-level height) of ``channel`` at ``speed``."""
+        force (N) per metre (per metre of cross-level height) of ``channel`` at ``speed``.
+
+        ``method``: "modal" -- one eigendecomposition of the closed-loop A, then every frequency
+        in O(n) per input (falls back to "solve" when the eigenvectors are ill-conditioned,
+        cond > 1e10); "solve" -- one dense complex solve per frequency (the reference)."""
         if channel not in TRACK_CHANNELS:
             raise InputError(f"channel: expected one of {list(TRACK_CHANNELS)}, got {channel!r}")
         if not speed > 0:
             raise InputError(f"speed: expected > 0 m/s, got {speed}")
+        if method not in ("modal", "solve"):
+            raise InputError(f"method: expected 'modal' or 'solve', got {method!r}")
         f = np.asarray(frequencies_hz, float).reshape(-1)
         if np.any(~np.isfinite(f)) or np.any(f <= 0):
             raise InputError("frequencies_hz: expected finite positive values")
         col, scale = TRACK_CHANNELS[channel]
         nv, n = self.nv, self.A.shape[0]
         tau = (self.wheelset_x - self.wheelset_x.min()) / speed
-        A = self.A + self.B_ctrl @ (-self.gain)
-        Hf = np.zeros((self.J_floor.shape[0], f.size), complex)
-        Hu = np.zeros((self.act_force.shape[0], f.size), complex)
-        eye = np.eye(n)
-        for i, fi in enumerate(f):
-            w = 2.0 * np.pi * fi
-            e = scale * np.exp(-1j * w * tau)
-            u_in = np.zeros(self.B_track.shape[1], complex)
-            u_in[col::6] = e
-            u_in[col + 3::6] = 1j * w * e
-            x = np.linalg.solve(1j * w * eye - A, self.B_track @ u_in)
-            xdot = 1j * w * x  # = A x + B w
-            Hf[:, i] = self.J_floor @ xdot[nv:2 * nv]
-            if Hu.shape[0]:
-                Hu[:, i] = self.act_force @ x + self.act_force_u * (-self.gain @ x)
+        w = 2.0 * np.pi * f
+        E = scale * np.exp(-1j * np.outer(tau, w))  # (n_ws, nfreq) delayed channel input
+        Bp, Br = self.B_track[:, col::6], self.B_track[:, col + 3::6]
+        F = self.act_force - self.act_force_u[:, None] * self.gain  # force rows over the state
+        eig = self._eigen() if method == "modal" else None
+        if eig is not None:
+            lam, V, W = eig
+            Wu = (W @ Bp) @ E + 1j * w * ((W @ Br) @ E)  # modal input (n, nfreq)
+            X = V @ (Wu / (1j * w[None, :] - lam[:, None]))
+        else:
+            A = self.A - self.B_ctrl @ self.gain
+            X = np.empty((n, f.size), complex)
+            eye = np.eye(n)
+            for i, wi in enumerate(w):
+                X[:, i] = np.linalg.solve(1j * wi * eye - A, Bp @ E[:, i] + 1j * wi * (Br @ E[:, i]))
+        Hf = self.J_floor @ (1j * w * X[nv:2 * nv])  # xdot = i w x = A x + B w
+        Hu = F @ X
         return Hf, Hu
+
+    def _eigen(self):
+        """(eigenvalues, V, V^-1) of the closed-loop A, cached; None when V is ill-conditioned."""
+        cache = self.__dict__.setdefault("_eig_cache", {})
+        if "v" not in cache:
+            lam, V = np.linalg.eig(self.A - self.B_ctrl @ self.gain)
+            cache["v"] = (lam, V, np.linalg.inv(V)) if np.linalg.cond(V) < 1e10 else None
+        return cache["v"]
 
 
 def _floor_jacobian(vehicle) -> np.ndarray:

@@ -7,7 +7,8 @@ metro-straight configuration (:mod:`railflex.mjcf.ride`): ISO 2631 Wk weighted a
 per floor point, the share of the weighted power per frequency band and per track channel,
 and with a controller (``control``: "ideal" modal velocity feedback on the true states, or
 "full_state" / "observer", ZRoB / ZRmB with the runtime's filters and LQ observer) the RMS
-actuator force it asks for, without voltage limits. About a second per case instead of a
+actuator force it asks for, without voltage limits. A few seconds per case (building and
+linearising the vehicle; the PSDs themselves take milliseconds) instead of a
 minute of time-domain simulation; where the stacks do not saturate it agrees with the sampled
 time-domain loop (tests/test_mjcf_ride.py: ERRI "low" at 11.11 m/s, 36 s: weighted RMS within
 2.5 %, force RMS within 5 % for ZRoB and 10 % for ZRmB; vertical profile only at 22.22 m/s: 1.3 %
