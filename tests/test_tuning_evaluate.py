@@ -139,3 +139,36 @@ def test_align_mode_basis_undoes_a_signed_permutation():
     back = align_mode_basis(shuffled, ref)
     np.testing.assert_allclose(back.Phi, ref.Phi, atol=1e-12)
     np.testing.assert_allclose(back.frequencies_hz, ref.frequencies_hz)
+
+
+def test_linear_evaluation_matches_the_time_domain_evaluation():
+    """Evaluator.linear (frequency domain, runtime chain as continuous states) against the
+    MuJoCo evaluation of the same parameters where the stacks do not saturate (ERRI B176
+    "low" at 11.11 m/s, nominal, 36 s): comfort within 3 % (measured 0.8-0.9 %), force and
+    stroke RMS within 8 % for ZRoB (4.6 %) and 15 % for ZRmB (10 %), the Davenport peak
+    estimates within 30 % (1-19 %); a second design reuses the cached linear vehicle."""
+    from railflex.tuning.evaluate import Evaluator
+
+    p = {"track.level": "low", "track.speed": 11.11, "cases": ["nominal"]}
+    for variant, tol in (("full_state", 0.08), ("observer", 0.15)):
+        ev = Evaluator("metro-straight", variant=variant)
+        td, lin = ev(p), ev.linear(p)
+        assert td.force_max_n < 0.95 * 25.38e3  # unsaturated: the comparison applies
+        assert lin.comfort == pytest.approx(td.comfort, rel=0.03)
+        assert lin.force_rms_n == pytest.approx(td.force_rms_n, rel=tol)
+        assert lin.stroke_rms_m == pytest.approx(td.stroke_rms_m, rel=tol)
+        assert lin.force_max_n == pytest.approx(td.force_max_n, rel=0.3)
+        assert lin.stroke_max_m == pytest.approx(td.stroke_max_m, rel=0.3)
+        assert lin.sim_s == 0.0 and set(lin.per_case) == {"nominal"}
+        n_plants = len(ev._plants)
+        softer = ev.linear(dict(p, mode_damping=[0.15, 0.15, 0.15]))
+        assert len(ev._plants) == n_plants  # the linear vehicle is reused
+        assert softer.force_rms_n < lin.force_rms_n  # less damping asked, less force
+
+
+def test_linear_evaluation_is_for_track_input_only():
+    from railflex.errors import ConfigError
+    from railflex.tuning.evaluate import Evaluator
+
+    with pytest.raises(ConfigError, match="linear"):
+        Evaluator("carbody-alone").linear()

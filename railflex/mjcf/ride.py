@@ -72,7 +72,8 @@ class TrackStateSpace:
     A (n, n); B_track (n, 6 n_ws); B_ctrl (n, n_act) or an empty (n, 0); J_floor (nf, nv);
     nv generalised velocities; wheelset_x (n_ws,) body x of the wheelsets; floor_names (nf,);
     act_force (n_act, n) and act_force_u (n_act,): actuator force ``F = act_force x + act_force_u * u``
-    (N); gain (n_act, n) of the closed state feedback, zero when open.
+    (N); gain (n_act, n) of the closed state feedback, zero when open; act_stroke (n_act, n):
+    actuator elongation ``G q`` (m) over the state (None: no actuators).
     """
 
     A: np.ndarray
@@ -85,12 +86,14 @@ class TrackStateSpace:
     act_force: np.ndarray
     act_force_u: np.ndarray
     gain: np.ndarray
+    act_stroke: np.ndarray | None = None
 
-    def frequency_response(self, frequencies_hz, channel: str, speed: float, *, method: str = "modal"
-                           ) -> tuple[np.ndarray, np.ndarray]:
+    def frequency_response(self, frequencies_hz, channel: str, speed: float, *, method: str = "modal",
+                           stroke: bool = False) -> tuple[np.ndarray, ...]:
         """(H_floor (nf, nfreq), H_force (n_act, nfreq)) complex: floor a_z (m/s^2) and actuator
         force (N) per metre (per metre of cross-level height) of ``channel`` at ``speed``.
 
+        ``stroke``: also H_stroke (n_act, nfreq), actuator elongation (m) per metre.
         ``method``: "modal" -- one eigendecomposition of the closed-loop A, then every frequency
         in O(n) per input (falls back to "solve" when the eigenvectors are ill-conditioned,
         cond > 1e10); "solve" -- one dense complex solve per frequency (the reference)."""
@@ -123,6 +126,9 @@ class TrackStateSpace:
                 X[:, i] = np.linalg.solve(1j * wi * eye - A, Bp @ E[:, i] + 1j * wi * (Br @ E[:, i]))
         Hf = self.J_floor @ (1j * w * X[nv:2 * nv])  # xdot = i w x = A x + B w
         Hu = F @ X
+        if stroke:
+            S = self.act_stroke if self.act_stroke is not None else np.zeros((0, n))
+            return Hf, Hu, S @ X
         return Hf, Hu
 
     def _eigen(self):
@@ -196,9 +202,13 @@ def track_state_space(vehicle, *, externals=(), eps: float = 1e-6) -> TrackState
         # F = f_v U - k G q (railflex.mjcf.build: act_fv, act_k, act_G over the modal coordinates)
         act_force[:, np.asarray(vehicle.mode_dadr)] = -vehicle.act_k[:, None] * vehicle.act_G
         act_force_u = np.asarray(vehicle.act_fv, float).copy()
+    act_stroke = np.zeros((n_act, n))
+    if n_act:
+        act_stroke[:, np.asarray(vehicle.mode_dadr)] = vehicle.act_G
     return TrackStateSpace(A=A, B_track=B_track, B_ctrl=B_ctrl, J_floor=_floor_jacobian(vehicle), nv=nv,
                            wheelset_x=np.asarray(vehicle.wheelset_x, float), floor_names=tuple(fp.name for fp in vehicle.floor_points),
-                           act_force=act_force, act_force_u=act_force_u, gain=np.zeros((n_act, n)))
+                           act_force=act_force, act_force_u=act_force_u, gain=np.zeros((n_act, n)),
+                           act_stroke=act_stroke)
 
 
 def _design_selector(ss: TrackStateSpace, vehicle, modes: Sequence[int], basis) -> np.ndarray:
@@ -329,22 +339,27 @@ def with_runtime_controller(ss: TrackStateSpace, vehicle, feedback, *, observer=
     act_force = np.zeros((na, N))
     act_force[:, X] = ss.act_force
     act_force[:, U] = np.diag(ss.act_force_u)
+    act_stroke = np.zeros((na, N))
+    if ss.act_stroke is not None:
+        act_stroke[:, X] = ss.act_stroke
     return TrackStateSpace(A=Aa, B_track=Ba, B_ctrl=np.zeros((N, na)), J_floor=ss.J_floor, nv=ss.nv,
                            wheelset_x=ss.wheelset_x, floor_names=ss.floor_names, act_force=act_force,
-                           act_force_u=np.zeros(na), gain=np.zeros((na, N)))
+                           act_force_u=np.zeros(na), gain=np.zeros((na, N)), act_stroke=act_stroke)
 
 
 @dataclass(frozen=True)
 class RidePSD:
     """One-sided PSDs on ``frequency`` (Hz): ``floor`` (nf, nfreq) of a_z in (m/s^2)^2/Hz,
     ``by_channel`` {channel: (nf, nfreq)}, ``force_psd`` (n_act, nfreq) in N^2/Hz (with the
-    loop open, the passive stacks' elastic force ``-k_st G q``)."""
+    loop open, the passive stacks' elastic force ``-k_st G q``), ``stroke_psd`` (n_act, nfreq)
+    of the actuator elongation in m^2/Hz."""
 
     frequency: np.ndarray
     floor_names: tuple[str, ...]
     floor: np.ndarray
     by_channel: dict
     force_psd: np.ndarray
+    stroke_psd: np.ndarray | None = None
 
     def _row(self, point: str) -> int:
         try:
@@ -374,6 +389,31 @@ class RidePSD:
         """(n_act,) RMS actuator force (N) over the computed frequency range."""
         return np.sqrt(np.trapezoid(self.force_psd, self.frequency, axis=1)) if self.force_psd.size else np.zeros(0)
 
+    def stroke_rms(self) -> np.ndarray:
+        """(n_act,) RMS actuator elongation (m) over the computed frequency range."""
+        P = self.stroke_psd
+        return np.sqrt(np.trapezoid(P, self.frequency, axis=1)) if P is not None and P.size else np.zeros(0)
+
+    def expected_peak(self, which: str, duration_s: float) -> np.ndarray:
+        """(n_act,) expected largest |value| of a stationary Gaussian response over
+        ``duration_s`` (Davenport 1964): ``sigma (c + 0.5772 / c)``, ``c = sqrt(2 ln(nu0 T))``,
+        nu0 = sqrt(m2 / m0) the mean zero up-crossing rate of the one-sided PSD's moments;
+        ``which``: "force" (N) or "stroke" (m). A linear-model estimate: a saturating loop
+        has no Gaussian peaks."""
+        if which not in ("force", "stroke"):
+            raise InputError(f"which: expected 'force' or 'stroke', got {which!r}")
+        if not duration_s > 0:
+            raise InputError(f"duration_s: expected > 0 s, got {duration_s}")
+        P = self.force_psd if which == "force" else self.stroke_psd
+        if P is None or not P.size:
+            return np.zeros(0)
+        f = self.frequency
+        m0 = np.trapezoid(P, f, axis=1)
+        m2 = np.trapezoid(P * f**2, f, axis=1)
+        nu = np.sqrt(np.divide(m2, m0, out=np.zeros_like(m0), where=m0 > 0))
+        c = np.sqrt(2.0 * np.log(np.maximum(nu * duration_s, np.e)))  # nu T >= e keeps c >= sqrt(2)
+        return np.sqrt(m0) * (c + 0.5772 / c)
+
 
 def ride_psd(ss: TrackStateSpace, *, spectrum: str, speed: float, channels: Sequence[str] = ("vertical",),
              wavelength_min_m: float = 1.0, wavelength_max_m: float = 150.0, frequencies_hz=None) -> RidePSD:
@@ -396,11 +436,14 @@ def ride_psd(ss: TrackStateSpace, *, spectrum: str, speed: float, channels: Sequ
     inband = (omega >= 2 * np.pi / wavelength_max_m) & (omega <= 2 * np.pi / wavelength_min_m)
     floor = np.zeros((len(ss.floor_names), f.size))
     force = np.zeros((ss.act_force.shape[0], f.size))
+    stroke = np.zeros((0 if ss.act_stroke is None else ss.act_stroke.shape[0], f.size))
     by = {}
     for ch in channels:
-        Hf, Hu = ss.frequency_response(f, ch, speed)
+        Hf, Hu, Hs = ss.frequency_response(f, ch, speed, stroke=True)
         s = irregularity_psd(spectrum, ch, omega) * (2 * np.pi / speed) * inband
         by[ch] = np.abs(Hf) ** 2 * s
         floor += by[ch]
         force += np.abs(Hu) ** 2 * s
-    return RidePSD(frequency=f, floor_names=ss.floor_names, floor=floor, by_channel=by, force_psd=force)
+        stroke += np.abs(Hs) ** 2 * s
+    return RidePSD(frequency=f, floor_names=ss.floor_names, floor=floor, by_channel=by, force_psd=force,
+                   stroke_psd=stroke)

@@ -28,6 +28,11 @@ Parameters (``params`` mapping):
 - ``"actuator_pairs"``, ``"sensor_pairs"``: placement as (node_m, node_n) pairs (default:
   the body's ``actuators``/``sensors`` node sets, seed 9.3.2).
 
+:meth:`Evaluator.linear` evaluates the same parameters of ``metro-straight`` on the linearised
+vehicle in the frequency domain (:mod:`railflex.mjcf.ride`): about 0.1 s per design once the
+vehicle is linearised, exact where the stacks do not saturate, with Davenport peak estimates;
+a screen for tuning loops before the MuJoCo evaluation.
+
 Public names: :class:`Metrics`, :class:`Evaluator`, :func:`evaluate`, :data:`SUPPORTED`.
 """
 
@@ -294,6 +299,67 @@ class Evaluator:
         return Metrics(comfort=float(np.mean(comfort)), force_max_n=float(force), stroke_max_m=float(stroke),
                        force_rms_n=float(np.sqrt(np.mean(fms))), stroke_rms_m=float(np.sqrt(np.mean(sms))),
                        per_case=per_case, sim_s=sim_s, wall_s=wall, runs=runs)
+
+    # ------------------------------------------------------------------ frequency domain
+    def linear(self, params: Mapping | None = None) -> Metrics:
+        """The same evaluation on the linearised vehicle in the frequency domain
+        (:mod:`railflex.mjcf.ride`, metro-straight only): floor PSDs for the configured track
+        spectrum, the runtime controller chain of :func:`~railflex.mjcf.ride.with_runtime_controller`
+        (no sampling, no voltage limits). Comfort, force and stroke RMS as in :meth:`__call__`;
+        the peaks are Davenport's expected maxima of a Gaussian response over ``duration -
+        settle`` (:meth:`~railflex.mjcf.ride.RidePSD.expected_peak`). Exact for a loop that does
+        not saturate (tests/test_tuning_evaluate.py compares it with :meth:`__call__`); a design
+        whose predicted peak force exceeds the stacks' limit will saturate in the time domain.
+        ``sim_s`` is 0 and ``wall_s`` the time of the evaluation; the linear models are cached
+        per plant case and placement like the simulations."""
+        from railflex.mjcf.build import BuildOptions
+        from railflex.mjcf.ride import ride_psd, track_state_space, with_runtime_controller
+        from railflex.scenarios.metro_common import plant_basis
+
+        if self.scenario != "metro-straight":
+            raise ConfigError(f"linear: expected scenario 'metro-straight' (track input), got '{self.scenario}'")
+        t0 = time.perf_counter()
+        params = dict(params or {})
+        cfg = self.config(params)
+        c = cfg.control
+        design = self.design(c, params)
+        options = BuildOptions(timestep=cfg.timestep)
+        t = cfg.track
+        span = cfg.duration - cfg.settle
+        per_case, comfort, force, stroke, fms, sms = {}, [], 0.0, 0.0, [], []
+        for case in cfg.cases:
+            vehicle, sim = self.simulation(design, case, options)
+            key = ("linear", case, options, design["placement"])
+            if key not in self._plants:
+                self._plants[key] = track_state_space(vehicle, externals=sim.force_elements)
+            ss = self._plants[key]
+            if self.variant != "uncontrolled":
+                ss = with_runtime_controller(ss, vehicle, design["feedback"],
+                                             observer=design["observer"] if self.variant == "observer" else None,
+                                             basis=plant_basis(design, vehicle), sensor_lowpass_hz=c.lowpass_hz,
+                                             highpass_hz=c.highpass_hz, output_lowpass_hz=c.output_lowpass_hz)
+            res = ride_psd(ss, spectrum=f"erri-b176-{t.level}", speed=t.speed, channels=t.channels,
+                           wavelength_min_m=t.wavelength_min_m, wavelength_max_m=t.wavelength_max_m)
+            w, r = res.rms(), res.rms(weighting=None)
+            m = {"weighted_rms": {p: w[p] for p in self.points}, "rms": {p: r[p] for p in self.points},
+                 "actuator_force_max_n": None, "actuator_stroke_max_m": None,
+                 "actuator_force_rms_n": None, "actuator_stroke_rms_m": None, "rtf": None}
+            if self.variant != "uncontrolled":
+                fr, sr = res.force_rms(), res.stroke_rms()
+                m.update(actuator_force_max_n=float(res.expected_peak("force", span).max()),
+                         actuator_stroke_max_m=float(res.expected_peak("stroke", span).max()),
+                         actuator_force_rms_n=float(np.sqrt(np.mean(fr**2))),
+                         actuator_stroke_rms_m=float(np.sqrt(np.mean(sr**2))))
+            per_case[case] = m
+            comfort.append(float(np.dot(self.point_weights, [m["weighted_rms"][p] for p in self.points])))
+            force = max(force, m["actuator_force_max_n"] or 0.0)
+            stroke = max(stroke, m["actuator_stroke_max_m"] or 0.0)
+            fms.append((m["actuator_force_rms_n"] or 0.0) ** 2)
+            sms.append((m["actuator_stroke_rms_m"] or 0.0) ** 2)
+        self.calls += 1
+        return Metrics(comfort=float(np.mean(comfort)), force_max_n=float(force), stroke_max_m=float(stroke),
+                       force_rms_n=float(np.sqrt(np.mean(fms))), stroke_rms_m=float(np.sqrt(np.mean(sms))),
+                       per_case=per_case, sim_s=0.0, wall_s=time.perf_counter() - t0)
 
     # ----------------------------------------------------------------------------- stability
     def stability_margins(self, params: Mapping | None = None, *, plants: Sequence[str] = ("nominal", "stiff1",
