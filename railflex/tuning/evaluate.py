@@ -276,7 +276,6 @@ class Evaluator:
             options = BuildOptions(timestep=cfg.timestep)
             delay = 0.0
         per_case, runs, wall, sim_s = {}, {}, 0.0, 0.0
-        comfort, force, stroke, fms, sms = [], 0.0, 0.0, [], []
         for case in cfg.cases:
             plant_case = "nominal" if self.scenario == "carbody-alone" else case
             vehicle, sim = self.simulation(design, plant_case, options)
@@ -286,19 +285,25 @@ class Evaluator:
             m = _case_metrics(vehicle, out, self.points, fs, start, active=controller is not None)
             m["rtf"] = cfg.duration / max(out["wall_time"], 1e-12)
             per_case[case] = m
-            comfort.append(float(np.dot(self.point_weights, [m["weighted_rms"][p] for p in self.points])))
-            force = max(force, m["actuator_force_max_n"] or 0.0)
-            stroke = max(stroke, m["actuator_stroke_max_m"] or 0.0)
-            fms.append((m["actuator_force_rms_n"] or 0.0) ** 2)
-            sms.append((m["actuator_stroke_rms_m"] or 0.0) ** 2)
             wall += out["wall_time"]
             sim_s += cfg.duration
             if record:
                 runs[case] = out
         self.calls += 1
-        return Metrics(comfort=float(np.mean(comfort)), force_max_n=float(force), stroke_max_m=float(stroke),
-                       force_rms_n=float(np.sqrt(np.mean(fms))), stroke_rms_m=float(np.sqrt(np.mean(sms))),
-                       per_case=per_case, sim_s=sim_s, wall_s=wall, runs=runs)
+        return self._metrics(per_case, sim_s=sim_s, wall_s=wall, runs=runs)
+
+    def _metrics(self, per_case: dict, *, sim_s: float, wall_s: float, runs=None) -> Metrics:
+        """Metrics of the per-case metrics: comfort of the weighted points averaged over the
+        cases, peaks the largest, RMS values as the root of the mean square over cases."""
+        def case_values(key):
+            return [m[key] or 0.0 for m in per_case.values()]
+
+        comfort = [float(np.dot(self.point_weights, [m["weighted_rms"][p] for p in self.points])) for m in per_case.values()]
+        return Metrics(comfort=float(np.mean(comfort)), force_max_n=float(max(case_values("actuator_force_max_n"))),
+                       stroke_max_m=float(max(case_values("actuator_stroke_max_m"))),
+                       force_rms_n=float(np.sqrt(np.mean(np.square(case_values("actuator_force_rms_n"))))),
+                       stroke_rms_m=float(np.sqrt(np.mean(np.square(case_values("actuator_stroke_rms_m"))))),
+                       per_case=per_case, sim_s=sim_s, wall_s=wall_s, runs=runs or {})
 
     # ------------------------------------------------------------------ frequency domain
     def linear(self, params: Mapping | None = None) -> Metrics:
@@ -326,7 +331,7 @@ class Evaluator:
         options = BuildOptions(timestep=cfg.timestep)
         t = cfg.track
         span = cfg.duration - cfg.settle
-        per_case, comfort, force, stroke, fms, sms = {}, [], 0.0, 0.0, [], []
+        per_case = {}
         for case in cfg.cases:
             vehicle, sim = self.simulation(design, case, options)
             key = ("linear", case, options, design["placement"])
@@ -351,15 +356,8 @@ class Evaluator:
                          actuator_force_rms_n=float(np.sqrt(np.mean(fr**2))),
                          actuator_stroke_rms_m=float(np.sqrt(np.mean(sr**2))))
             per_case[case] = m
-            comfort.append(float(np.dot(self.point_weights, [m["weighted_rms"][p] for p in self.points])))
-            force = max(force, m["actuator_force_max_n"] or 0.0)
-            stroke = max(stroke, m["actuator_stroke_max_m"] or 0.0)
-            fms.append((m["actuator_force_rms_n"] or 0.0) ** 2)
-            sms.append((m["actuator_stroke_rms_m"] or 0.0) ** 2)
         self.calls += 1
-        return Metrics(comfort=float(np.mean(comfort)), force_max_n=float(force), stroke_max_m=float(stroke),
-                       force_rms_n=float(np.sqrt(np.mean(fms))), stroke_rms_m=float(np.sqrt(np.mean(sms))),
-                       per_case=per_case, sim_s=0.0, wall_s=time.perf_counter() - t0)
+        return self._metrics(per_case, sim_s=0.0, wall_s=time.perf_counter() - t0)
 
     # ----------------------------------------------------------------------------- stability
     def stability_margins(self, params: Mapping | None = None, *, plants: Sequence[str] = ("nominal", "stiff1",
