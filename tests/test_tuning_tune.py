@@ -56,3 +56,27 @@ def test_cli_tune_writes_the_study_and_summary(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["trials"] == 1 and out["default"]["trial"] == 0
     assert (tmp_path / "study.db").is_file() and (tmp_path / "pareto.json").is_file()
+
+
+def test_linear_fidelity_study(tmp_path, capsys):
+    """`railflex tune metro-straight --linear`: trials on the frequency-domain model. The
+    default design's comfort equals Evaluator.linear's; its predicted peak force exceeds the
+    stacks' 25.4 kN on the shipped track (it saturates in MuJoCo), so ``saturates`` is set; a
+    study keeps its fidelity."""
+    from railflex.cli import main
+    from railflex.errors import ConfigError
+
+    rc = main(["tune", "metro-straight", "--linear", "--trials", "3", "--out", str(tmp_path), "--set", "cases=nominal",
+               "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["complete"] == 3 and out["default"]["trial"] == 0
+    ev = Evaluator("metro-straight")
+    lin = ev.linear({"cases": ["nominal"]})
+    assert out["default"]["values"]["comfort"] == pytest.approx(lin.comfort, rel=1e-9)
+    study = optuna.load_study(study_name="tune-metro-straight", storage=f"sqlite:///{tmp_path / 'study.db'}")
+    assert study.user_attrs["fidelity"] == "linear"
+    assert study.trials[0].user_attrs["saturates"] is True and lin.force_max_n > ev.force_limit_n()
+    with pytest.raises(ConfigError, match="fidelity"):
+        tune("metro-straight", trials=1, out_dir=tmp_path, overrides={"cases": ["nominal"]}, evaluator=ev)
+    with pytest.raises(ConfigError, match="fidelity"):
+        tune("carbody-alone", trials=1, out_dir=tmp_path / "b", fidelity="linear")

@@ -38,6 +38,9 @@ def register(subparsers) -> None:
                    help="configuration field fixed for every trial (repeatable), e.g. --set duration=3")
     p.add_argument("--points", metavar="P1,P2", help="floor points of the comfort objective (default all nine)")
     p.add_argument("--seed", type=int, default=0, help="sampler seed")
+    p.add_argument("--linear", action="store_true",
+                   help="metro-straight: evaluate trials on the linearised vehicle in the frequency domain "
+                        "(~0.1 s each, exact where the stacks do not saturate; the study keeps this fidelity)")
     p.add_argument("--json", action="store_true", help="print the summary JSON only")
     p.set_defaults(func=_cmd_tune)
 
@@ -89,7 +92,7 @@ def _cmd_tune(args) -> int:
     out = args.out or f"results/tune-{args.scenario}"
     _, summary = tune(args.scenario, trials=args.trials, storage=args.storage, study_name=args.study, out_dir=out,
                       overrides=_overrides_dict(args.overrides), seed=args.seed, evaluator=evaluator,
-                      progress=not args.json)
+                      progress=not args.json, fidelity="linear" if args.linear else "mujoco")
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0

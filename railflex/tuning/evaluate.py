@@ -305,6 +305,14 @@ class Evaluator:
                        stroke_rms_m=float(np.sqrt(np.mean(np.square(case_values("actuator_stroke_rms_m"))))),
                        per_case=per_case, sim_s=sim_s, wall_s=wall_s, runs=runs or {})
 
+    def force_limit_n(self, params: Mapping | None = None) -> float:
+        """The smallest blocked force of the design's actuators (N): the saturation limit."""
+        from railflex.control import piezo
+
+        design = self.design(self.config(params).control, params)
+        lim = piezo.actuator_limits(design["actuators"])
+        return float(np.min(np.abs(lim["gain"]) * np.minimum(np.abs(lim["voltage_min"]), np.abs(lim["voltage_max"]))))
+
     # ------------------------------------------------------------------ frequency domain
     def linear(self, params: Mapping | None = None) -> Metrics:
         """The same evaluation on the linearised vehicle in the frequency domain

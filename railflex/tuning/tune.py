@@ -1,7 +1,9 @@
 """Controller tuning on Optuna: multi-objective, constrained, resumable (SQLite).
 
 Objectives (all minimised), from :class:`railflex.tuning.evaluate.Evaluator` runs of the
-MuJoCo vehicle with the runtime controller:
+MuJoCo vehicle with the runtime controller (or, with ``fidelity="linear"`` / ``--linear`` on
+metro-straight, from :meth:`~railflex.tuning.evaluate.Evaluator.linear`, the frequency-domain
+model: about 0.1 s per trial, exact where the stacks do not saturate):
 
 1. ``comfort``: ISO 2631 Wk weighted RMS of a_z, weighted mean over the chosen floor points
    and the scenario's cases, m/s^2;
@@ -123,6 +125,7 @@ def tune(
     evaluator=None,
     progress: bool = False,
     figure: bool = True,
+    fidelity: str = "mujoco",
 ):
     """Run (or continue) a study of ``trials`` more trials; returns (study, summary dict).
 
@@ -136,6 +139,11 @@ def tune(
     overrides : configuration keys fixed for every trial (e.g. ``{"duration": 2.0}``).
     points : floor points of the comfort objective (default all nine).
     evaluator : an :class:`~railflex.tuning.evaluate.Evaluator` to reuse (else built here).
+    fidelity : "mujoco" (the time-domain runs) or "linear" (metro-straight only:
+        :meth:`~railflex.tuning.evaluate.Evaluator.linear`, the frequency-domain model, about
+        0.1 s per trial, exact where the stacks do not saturate; the trial's ``peaks`` are then
+        Davenport estimates and its ``saturates`` attribute says whether the predicted peak
+        force exceeds the stacks' limit). A study keeps the fidelity it was started with.
     """
     import optuna
 
@@ -143,6 +151,10 @@ def tune(
 
     if int(trials) < 0:
         raise ConfigError(f"trials: expected >= 0, got {trials}")
+    if fidelity not in ("mujoco", "linear"):
+        raise ConfigError(f"fidelity: expected 'mujoco' or 'linear', got '{fidelity}'")
+    if fidelity == "linear" and scenario != "metro-straight":
+        raise ConfigError(f"fidelity: 'linear' needs scenario 'metro-straight' (track input), got '{scenario}'")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or default_storage(out)
@@ -165,8 +177,12 @@ def tune(
         study.set_metric_names(list(OBJECTIVES))
     if study.user_attrs.get("scenario") not in (None, scenario):
         raise ConfigError(f"study '{study_name}': holds scenario '{study.user_attrs['scenario']}', not '{scenario}'")
+    if study.trials and study.user_attrs.get("fidelity", "mujoco") != fidelity:
+        raise ConfigError(f"fidelity: study '{study_name}' was run with '{study.user_attrs.get('fidelity', 'mujoco')}', "
+                          f"not '{fidelity}'")
     if not study.trials:
         study.set_user_attr("scenario", scenario)
+        study.set_user_attr("fidelity", fidelity)
         study.set_user_attr("fixed", {k: _jsonable(v) for k, v in fixed.items()})
         study.set_user_attr("points", list(evaluator.points))
         study.enqueue_trial(_default_values(cfg, n_modes), user_attrs={"default": True})
@@ -180,8 +196,13 @@ def tune(
         if not (math.isfinite(worst) and worst > 0):
             trial.set_constraint("stability", -worst if math.isfinite(worst) else 1.0)
             return UNSTABLE_VALUES
-        m = evaluator(params)
-        trial.set_user_attr("rtf", round(m.sim_s / max(m.wall_s, 1e-9), 2))
+        if fidelity == "linear":
+            m = evaluator.linear(params)
+            limit = evaluator.force_limit_n(params)
+            trial.set_user_attr("saturates", bool(m.force_max_n > limit))
+        else:
+            m = evaluator(params)
+            trial.set_user_attr("rtf", round(m.sim_s / max(m.wall_s, 1e-9), 2))
         trial.set_user_attr("peaks", {"force_max_n": m.force_max_n, "stroke_max_m": m.stroke_max_m})
         vals = (m.comfort, m.force_rms_n, m.stroke_rms_m)
         finite = all(math.isfinite(v) for v in vals)
