@@ -79,3 +79,25 @@ def test_plant_variants_follow_the_seed_with_the_nominal_controller(tmp_path):
     assert all(0.9 < ratio["stiff2"][p] < 1.05 for p in ratio["stiff2"] if not p.startswith("mid")), ratio["stiff2"]
     assert ratio["lowered"]["mid_centre"] < 0.75 and ratio["nominal"]["mid_centre"] < 0.75
     assert all(r < 1.05 for case in ratio for r in ratio[case].values()), ratio
+
+
+def test_mode_damping_per_design_mode(tmp_path):
+    """control.mode_damping sets the target damping of each design mode: the force-budgeted
+    design (bending 30 %, distortion and torsion 4 %) asks far less of the stacks than the
+    seed's 30 % on all three and keeps the mid-car centre gain (the bending does it). A wrong
+    length fails before the run, naming the field."""
+    from railflex.errors import ConfigError
+
+    smoke = ["duration=3", "settle=1", "cases=nominal", "variants=uncontrolled,full_state"]
+    seed, _ = run_scenario("metro-straight", overrides=smoke, recording=False, figures=False)
+    budget, _ = run_scenario("metro-straight", overrides=smoke + ["control.mode_damping=[0.3, 0.04, 0.04]"],
+                             recording=False, figures=False)
+    a, b = (r.metrics["cases"]["nominal"]["variants"] for r in (seed, budget))
+    assert b["full_state"]["actuator_force_max_n"] < 0.6 * a["full_state"]["actuator_force_max_n"]
+    mid = [v["full_state"]["weighted_rms"]["mid_centre"] / v["uncontrolled"]["weighted_rms"]["mid_centre"] for v in (a, b)]
+    assert mid[1] < 0.8 and mid[1] == pytest.approx(mid[0], abs=0.05)
+    with pytest.raises(ConfigError, match="control.mode_damping"):
+        run_scenario("metro-straight", overrides=smoke + ["control.mode_damping=[0.3, 0.1]"], recording=False, figures=False)
+    with pytest.raises(ConfigError, match="mode_damping"):
+        run_scenario("metro-straight", overrides=smoke + ["control.mode_damping=[0.3, 0.1, 1.2]"], recording=False,
+                     figures=False)

@@ -77,6 +77,20 @@ class MetroControlConfig:
     saturation: Literal["clip", "scale"] = param("scale", doc="command vector scaled as a whole into the "
                                                    "voltage limits, or each actuator clipped")
     output_lowpass_hz: float | None = param(25.0, gt=0.0, unit="Hz", doc="first-order low-pass on the command")
+    mode_damping: tuple[float, ...] | None = param(None, gt=0.0, lt=1.0,
+                                                   doc="target damping per design mode, one per design_labels "
+                                                       "(overrides target_damping)")
+
+    def validate(self) -> None:
+        if self.mode_damping is not None and len(self.mode_damping) != len(self.design_labels):
+            raise ConfigError(f"control.mode_damping: expected {len(self.design_labels)} values (one per design "
+                              f"label), got {len(self.mode_damping)}")
+
+    def damping(self) -> tuple[float, ...]:
+        """Target damping of each design mode."""
+        if self.mode_damping is not None:
+            return tuple(float(z) for z in self.mode_damping)
+        return (float(self.target_damping),) * len(self.design_labels)
 
 
 def check_run_timing(cfg) -> None:
@@ -121,7 +135,7 @@ def metro_design(control: MetroControlConfig):
     modes = _design_modes(body, control.design_labels)
     plant = modal_state_space(body, actuators, sensors)
     plant_c, T = compress_sensors(plant, modes)
-    feedback = modal_damping_feedback(plant_c, modes, damping=control.target_damping)
+    feedback = modal_damping_feedback(plant_c, modes, damping=np.asarray(control.damping()))
     observer = lq_observer(plant_c, modes, snr=control.observer_snr)
     return {"body": body, "params": metro_params(), "actuators": actuators, "sensors": sensors, "modes": modes,
             "feedback": feedback, "observer": observer, "T": T, "points": floor_points(body)}

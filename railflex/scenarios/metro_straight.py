@@ -58,6 +58,14 @@ four car bodies are stable (stability margin 1.68 / 1.80 / 1.94 / 1.57 1/s, nomi
 earlier least-squares basis map made stiff2 limit-cycle at the side walls (mid_left 1.3 m/s^2).
 The whole study (6 cases x 3 variants x 36 s, with recording and figures) takes about 2 min.
 
+Force-budgeted design (``control.mode_damping``, found with the frequency-domain evaluation
+``railflex tune metro-straight --linear`` / :meth:`railflex.tuning.evaluate.Evaluator.linear`
+and checked here, nominal, 36 s, ZRmB): bending 30 %, distortion and torsion 4 % -> peak force
+12.1 kN, stroke 27 um, mid_centre -50 %, mid sides -30 %, bogie sides -7..-9 %, bogie centres
+-3 / -4 % (the seed's pattern over bogie 1 and its force scale); 30 / 6 / 6 % -> 20.4 kN,
+mid sides -37 %, bogie sides -12..-14 %. The bending loop costs under 1 kN RMS; torsion and
+distortion are what the stacks cannot afford at 30 %.
+
 Frequency domain (``railflex ride-psd``, :mod:`railflex.scenarios.metro_ride`; the linearised
 vehicle reproduces these uncontrolled weighted RMS values within 2 % at the centre points and
 4 % for the left/right means): the balance of the two
@@ -190,7 +198,8 @@ def run(cfg: MetroStraightConfig, *, progress: bool = False) -> Result:
     metrics = metrics_object("metro-straight", cases)
     notes = (f"Straight track, ERRI B176 '{t.level}' ({', '.join(t.channels)}), v = {t.speed:g} m/s, {cfg.duration:g} s; "
              f"metrics from t = {cfg.settle:g} s. Controller on the nominal empty car: design modes "
-             f"{design['modes']} ({', '.join(cfg.control.design_labels)}) to {cfg.control.target_damping:.0%} damping, "
+             f"{design['modes']} ({', '.join(cfg.control.design_labels)}) to "
+             f"{' / '.join(f'{z:.0%}' for z in cfg.control.damping())} damping, "
              f"LQ observer, {len(design['actuators'])} stack actuators, {len(design['sensors'])} strain sensors.\n\n"
              "Real-time factors of the MuJoCo runs: " + ", ".join(timing) + ".")
     return Result(scenario="metro-straight", config=cfg, metrics=metrics, runs=tuple(runs), scene=scene, notes=notes)

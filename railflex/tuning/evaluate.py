@@ -22,7 +22,7 @@ Parameters (``params`` mapping):
 - any configuration key of the scenario, dotted (``"control.rate_hz"``, ``"duration"``,
   ``"seed"``), value as Python value or TOML text;
 - ``"mode_damping"``: target damping ratio per design mode (sequence, one per
-  ``control.design_labels``), overrides ``control.target_damping``;
+  ``control.design_labels``), overrides ``control.mode_damping`` / ``control.target_damping``;
 - ``"observer_weights"``: process-noise std per design mode of the LQ observer (6.17-6.18;
   sequence, default 1 each);
 - ``"actuator_pairs"``, ``"sensor_pairs"``: placement as (node_m, node_n) pairs (default:
@@ -192,7 +192,7 @@ class Evaluator:
         params = params or {}
         labels = tuple(control.design_labels)
         damping = params.get("mode_damping")
-        damping = tuple(float(z) for z in damping) if damping is not None else (float(control.target_damping),) * len(labels)
+        damping = tuple(float(z) for z in damping) if damping is not None else tuple(control.damping())
         weights = params.get("observer_weights")
         weights = tuple(float(x) for x in weights) if weights is not None else (1.0,) * len(labels)
         if len(damping) != len(labels) or len(weights) != len(labels):

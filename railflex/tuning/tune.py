@@ -95,7 +95,7 @@ def trial_params(values: Mapping, n_modes: int) -> dict:
 
 def _default_values(cfg, n_modes: int) -> dict:
     c = cfg.control
-    out = {f"damping_{i + 1}": float(c.target_damping) for i in range(n_modes)}
+    out = {f"damping_{i + 1}": float(z) for i, z in enumerate(c.damping())}
     out.update({f"observer_weight_{i + 1}": 1.0 for i in range(n_modes)})
     out["observer_snr"] = float(c.observer_snr)
     out["rate_hz"] = float(c.rate_hz)
