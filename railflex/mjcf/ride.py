@@ -1,9 +1,10 @@
 """Linear frequency-domain ride analysis: floor-acceleration PSDs of a vehicle on random track.
 
 The time-domain scenarios integrate the MuJoCo model over a synthetic track; this module
-answers the same question for the linearised vehicle in the frequency domain, in about a
-second instead of a minute, so that a parameter study (suspension, track band, controller)
-can be swept and the time-domain results have an independent check.
+answers the same question for the linearised vehicle in the frequency domain -- milliseconds
+per evaluation once the vehicle is linearised (a few seconds) instead of a minute -- so that
+a parameter study (suspension, track band, controller) can be swept and the time-domain
+results have an independent check.
 
 Model. The vehicle must be built with kinematic track input (``BuildOptions(mode="kinematic")``,
 the default). About its static equilibrium (:func:`railflex.mjcf.linearize.linearize`):
@@ -42,7 +43,8 @@ ERRI "low" at 11.11 m/s).
 Measured (metro-straight nominal, ERRI B176 "high", 22.22 m/s, 1-150 m, uncontrolled): the
 weighted RMS is within 2 % of the 36 s MuJoCo run at the centre points and within 4 % for the
 mean of each left/right pair (tests/test_mjcf_ride.py), band by band within about 10-20 %
-(one realisation's few low-frequency harmonics scatter).
+(one realisation's few low-frequency harmonics scatter); beam-vehicle (50 s, 35 m/s, "low"),
+flexible and rigid car body: within 0.7 % at the three beam points.
 
 Public names: :class:`TrackStateSpace`, :func:`track_state_space`, :func:`with_state_feedback`,
 :func:`with_runtime_controller`, :class:`RidePSD`, :func:`ride_psd`, :data:`TRACK_CHANNELS`.
