@@ -130,6 +130,12 @@ def test_bad_inputs_name_the_field(metro):
         ride_psd(ss, spectrum="erri-b176-high", speed=22.22, wavelength_min_m=5.0, wavelength_max_m=3.0)
     with pytest.raises(InputError, match="channels"):
         ride_psd(ss, spectrum="erri-b176-high", speed=22.22, channels=())
+    with pytest.raises(InputError, match="speed"):
+        ride_psd(ss, spectrum="erri-b176-high", speed=-1.0)
+    res = ride_psd(ss, spectrum="erri-b176-high", speed=22.22, channels=("vertical",), frequencies_hz=[1.0, 2.0])
+    assert res.rms(channel="vertical") == res.rms()
+    with pytest.raises(InputError, match="channel"):
+        res.rms(channel="cross-level")
     from railflex.mjcf.ride import with_runtime_controller, with_state_feedback
 
     _, vehicle, _ = metro

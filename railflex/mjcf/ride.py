@@ -75,7 +75,7 @@ class TrackStateSpace:
     nv generalised velocities; wheelset_x (n_ws,) body x of the wheelsets; floor_names (nf,);
     act_force (n_act, n) and act_force_u (n_act,): actuator force ``F = act_force x + act_force_u * u``
     (N); gain (n_act, n) of the closed state feedback, zero when open; act_stroke (n_act, n):
-    actuator elongation ``G q`` (m) over the state (None: no actuators).
+    actuator elongation ``G q`` (m) over the state.
     """
 
     A: np.ndarray
@@ -88,7 +88,7 @@ class TrackStateSpace:
     act_force: np.ndarray
     act_force_u: np.ndarray
     gain: np.ndarray
-    act_stroke: np.ndarray | None = None
+    act_stroke: np.ndarray
 
     def frequency_response(self, frequencies_hz, channel: str, speed: float, *, method: str = "modal",
                            stroke: bool = False) -> tuple[np.ndarray, ...]:
@@ -129,8 +129,7 @@ class TrackStateSpace:
         Hf = self.J_floor @ (1j * w * X[nv:2 * nv])  # xdot = i w x = A x + B w
         Hu = F @ X
         if stroke:
-            S = self.act_stroke if self.act_stroke is not None else np.zeros((0, n))
-            return Hf, Hu, S @ X
+            return Hf, Hu, self.act_stroke @ X
         return Hf, Hu
 
     def _eigen(self):
@@ -342,8 +341,7 @@ def with_runtime_controller(ss: TrackStateSpace, vehicle, feedback, *, observer=
     act_force[:, X] = ss.act_force
     act_force[:, U] = np.diag(ss.act_force_u)
     act_stroke = np.zeros((na, N))
-    if ss.act_stroke is not None:
-        act_stroke[:, X] = ss.act_stroke
+    act_stroke[:, X] = ss.act_stroke
     return TrackStateSpace(A=Aa, B_track=Ba, B_ctrl=np.zeros((N, na)), J_floor=ss.J_floor, nv=ss.nv,
                            wheelset_x=ss.wheelset_x, floor_names=ss.floor_names, act_force=act_force,
                            act_force_u=np.zeros(na), gain=np.zeros((na, N)), act_stroke=act_stroke)
@@ -361,31 +359,34 @@ class RidePSD:
     floor: np.ndarray
     by_channel: dict
     force_psd: np.ndarray
-    stroke_psd: np.ndarray | None = None
-
-    def _row(self, point: str) -> int:
-        try:
-            return self.floor_names.index(point)
-        except ValueError:
-            raise InputError(f"point: expected one of {self.floor_names}, got {point!r}") from None
+    stroke_psd: np.ndarray
 
     def weighted_psd(self, weighting: str = "Wk") -> np.ndarray:
         """Floor PSDs times |W(f)|^2 of an ISO 2631 / EN 12299 weighting."""
+        return self._psd(weighting, None)
+
+    def _psd(self, weighting: str | None, channel: str | None) -> np.ndarray:
+        if channel is not None and channel not in self.by_channel:
+            raise InputError(f"channel: expected one of {list(self.by_channel)}, got {channel!r}")
+        P = self.floor if channel is None else self.by_channel[channel]
+        if weighting is None:
+            return P
         from railflex.comfort.weighting import weighting_response
 
-        return self.floor * np.abs(weighting_response(weighting, self.frequency)) ** 2
+        return P * np.abs(weighting_response(weighting, self.frequency)) ** 2
 
-    def band_power(self, lo: float, hi: float, *, weighting: str | None = "Wk") -> dict[str, float]:
-        """{point: integral of the (weighted) PSD over [lo, hi) Hz}."""
-        P = self.floor if weighting is None else self.weighted_psd(weighting)
+    def band_power(self, lo: float, hi: float, *, weighting: str | None = "Wk",
+                   channel: str | None = None) -> dict[str, float]:
+        """{point: integral of the (weighted) PSD over [lo, hi) Hz} (of one track ``channel``)."""
+        P = self._psd(weighting, channel)
         m = (self.frequency >= lo) & (self.frequency < hi)
         return {p: float(np.trapezoid(P[i, m], self.frequency[m])) if m.sum() > 1 else 0.0
                 for i, p in enumerate(self.floor_names)}
 
-    def rms(self, *, weighting: str | None = "Wk") -> dict[str, float]:
-        """{point: (weighted) RMS of a_z over the computed frequency range}."""
-        f = self.frequency
-        return {p: float(np.sqrt(v)) for p, v in self.band_power(f[0], np.nextafter(f[-1], np.inf), weighting=weighting).items()}
+    def rms(self, *, weighting: str | None = "Wk", channel: str | None = None) -> dict[str, float]:
+        """{point: (weighted) RMS of a_z over the computed frequency range} (of one ``channel``)."""
+        P = self._psd(weighting, channel)
+        return {p: float(np.sqrt(np.trapezoid(P[i], self.frequency))) for i, p in enumerate(self.floor_names)}
 
     def force_rms(self) -> np.ndarray:
         """(n_act,) RMS actuator force (N) over the computed frequency range."""
@@ -393,8 +394,7 @@ class RidePSD:
 
     def stroke_rms(self) -> np.ndarray:
         """(n_act,) RMS actuator elongation (m) over the computed frequency range."""
-        P = self.stroke_psd
-        return np.sqrt(np.trapezoid(P, self.frequency, axis=1)) if P is not None and P.size else np.zeros(0)
+        return np.sqrt(np.trapezoid(self.stroke_psd, self.frequency, axis=1)) if self.stroke_psd.size else np.zeros(0)
 
     def expected_peak(self, which: str, duration_s: float) -> np.ndarray:
         """(n_act,) expected largest |value| of a stationary Gaussian response over
@@ -407,7 +407,7 @@ class RidePSD:
         if not duration_s > 0:
             raise InputError(f"duration_s: expected > 0 s, got {duration_s}")
         P = self.force_psd if which == "force" else self.stroke_psd
-        if P is None or not P.size:
+        if not P.size:
             return np.zeros(0)
         f = self.frequency
         m0 = np.trapezoid(P, f, axis=1)
@@ -431,14 +431,14 @@ def ride_psd(ss: TrackStateSpace, *, spectrum: str, speed: float, channels: Sequ
         raise InputError(f"channels: expected distinct names from {list(TRACK_CHANNELS)}, got {list(channels)}")
     if not (0 < wavelength_min_m < wavelength_max_m):
         raise InputError("wavelength band: expected 0 < wavelength_min_m < wavelength_max_m")
-    f = np.arange(0.05, 40.0 + 1e-9, 1.0 / 32.0) if frequencies_hz is None else np.asarray(frequencies_hz, float)
-    omega = 2.0 * np.pi * f / speed if speed > 0 else None
-    if omega is None:
+    if not speed > 0:
         raise InputError(f"speed: expected > 0 m/s, got {speed}")
+    f = np.arange(0.05, 40.0 + 1e-9, 1.0 / 32.0) if frequencies_hz is None else np.asarray(frequencies_hz, float)
+    omega = 2.0 * np.pi * f / speed
     inband = (omega >= 2 * np.pi / wavelength_max_m) & (omega <= 2 * np.pi / wavelength_min_m)
     floor = np.zeros((len(ss.floor_names), f.size))
     force = np.zeros((ss.act_force.shape[0], f.size))
-    stroke = np.zeros((0 if ss.act_stroke is None else ss.act_stroke.shape[0], f.size))
+    stroke = np.zeros((ss.act_stroke.shape[0], f.size))
     by = {}
     for ch in channels:
         Hf, Hu, Hs = ss.frequency_response(f, ch, speed, stroke=True)

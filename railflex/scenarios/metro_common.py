@@ -38,7 +38,8 @@
 - the nine floor points from the body's ``floor:NAME`` node sets.
 
 Public names: :class:`MetroControlConfig`, :func:`metro_design`, :func:`metro_case_vehicle`,
-:func:`metro_controller`, :func:`plant_basis`, :data:`METRO_CASES`, :data:`CASE_BODIES`.
+:func:`metro_controller`, :func:`metro_linear_loop`, :func:`plant_basis`, :data:`METRO_CASES`,
+:data:`CASE_BODIES`.
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ from railflex.scenarios.config import param
 from railflex.scenarios.result import FLOOR_POINTS
 from railflex.scenarios.vehicle_common import ZeroedController, compress_sensors, modal_basis_map, modal_damping_feedback
 
-__all__ = ["check_run_timing", "MetroControlConfig", "metro_design", "metro_case_vehicle", "metro_controller", "METRO_CASES",
-           "CASE_BODIES", "plant_basis"]
+__all__ = ["check_run_timing", "MetroControlConfig", "metro_design", "metro_case_vehicle", "metro_controller",
+           "metro_linear_loop", "METRO_CASES", "CASE_BODIES", "plant_basis"]
 
 METRO_CASES = ("nominal", "stiff1", "stiff2", "lowered", "load50", "load100")
 CASE_BODIES = {"nominal": "metro-carbody", "stiff1": "metro-carbody-stiff1", "stiff2": "metro-carbody-stiff2",
@@ -191,6 +192,23 @@ def metro_controller(design, control: MetroControlConfig, variant: str, vehicle,
     )
     return ZeroedController(inner, T=design["T"], y0=vehicle.sen_C @ q0, q0=q0,
                             basis=plant_basis(design, vehicle), stroke_rows=vehicle.act_G)
+
+
+def metro_linear_loop(design, control: MetroControlConfig, variant: str, vehicle, open_loop, *, feedback=None):
+    """The linear counterpart of :func:`metro_controller`: the runtime chain of ``variant``
+    ("full_state": ZRoB, "observer": ZRmB; filters of ``control``) closed around
+    ``open_loop`` (:func:`railflex.mjcf.ride.track_state_space` of ``vehicle``) as continuous
+    states, :func:`railflex.mjcf.ride.with_runtime_controller`; ``open_loop`` itself for any
+    other variant. ``feedback``: a StateFeedback replacing the design's (e.g. one mode's
+    columns only)."""
+    if variant not in ("full_state", "observer"):
+        return open_loop
+    from railflex.mjcf.ride import with_runtime_controller
+
+    return with_runtime_controller(open_loop, vehicle, feedback or design["feedback"],
+                                   observer=design["observer"] if variant == "observer" else None,
+                                   basis=plant_basis(design, vehicle), sensor_lowpass_hz=control.lowpass_hz,
+                                   highpass_hz=control.highpass_hz, output_lowpass_hz=control.output_lowpass_hz)
 
 
 def plant_basis(design, vehicle):

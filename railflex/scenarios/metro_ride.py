@@ -69,6 +69,10 @@ BANDS_HZ = ((0.0, 2.5), (2.5, 7.0), (7.0, 11.0), (11.0, 20.0), (20.0, 40.0))
 CONTROLS = ("none", "ideal", "full_state", "observer")
 
 
+def _band(lo: float, hi: float) -> str:
+    return f"{lo:g}-{hi:g}"
+
+
 def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.22,
                channels=("vertical", "cross-level", "alignment"), wavelength_min_m: float = 1.0,
                wavelength_max_m: float = 150.0, control: str = "none", per_mode: bool = False) -> dict:
@@ -86,8 +90,9 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
     mode costs and gives.
     """
     from railflex.mjcf.build import BuildOptions
-    from railflex.mjcf.ride import ride_psd, track_state_space, with_runtime_controller, with_state_feedback
-    from railflex.scenarios.metro_common import METRO_CASES, MetroControlConfig, metro_case_vehicle, metro_design, plant_basis
+    from railflex.mjcf.ride import ride_psd, track_state_space, with_state_feedback
+    from railflex.scenarios.metro_common import (METRO_CASES, MetroControlConfig, metro_case_vehicle, metro_design,
+                                                 metro_linear_loop, plant_basis)
 
     if case not in METRO_CASES:
         raise InputError(f"case: expected one of {list(METRO_CASES)}, got {case!r}")
@@ -103,27 +108,18 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
     open_loop = track_state_space(vehicle, externals=externals)
     track = dict(spectrum=f"erri-b176-{level}", speed=speed, channels=tuple(channels),
                  wavelength_min_m=wavelength_min_m, wavelength_max_m=wavelength_max_m)
-    basis = plant_basis(design, vehicle)
 
     def closed(feedback):
         if control == "ideal":
-            return with_state_feedback(open_loop, vehicle, feedback.K, feedback.modes, basis=basis)
-        return with_runtime_controller(open_loop, vehicle, feedback,
-                                       observer=design["observer"] if control == "observer" else None, basis=basis,
-                                       sensor_lowpass_hz=cc.lowpass_hz, highpass_hz=cc.highpass_hz,
-                                       output_lowpass_hz=cc.output_lowpass_hz)
+            return with_state_feedback(open_loop, vehicle, feedback.K, feedback.modes, basis=plant_basis(design, vehicle))
+        return metro_linear_loop(design, cc, control, vehicle, open_loop, feedback=feedback)
 
     fb = design["feedback"]
     res = ride_psd(open_loop if control == "none" else closed(fb), **track)
     wrms = res.rms()
-    bands = {f"{lo:g}-{hi:g}": res.band_power(lo, hi) for lo, hi in BANDS_HZ}
+    bands = {_band(lo, hi): res.band_power(lo, hi) for lo, hi in BANDS_HZ}
     shares = {p: {b: (v[p] / wrms[p] ** 2 if wrms[p] > 0 else 0.0) for b, v in bands.items()} for p in res.floor_names}
-    f = res.frequency
-    from railflex.comfort.weighting import weighting_response
-
-    w2 = np.abs(weighting_response("Wk", f)) ** 2
-    by = {ch: {p: float(np.sqrt(np.trapezoid(P[i] * w2, f))) for i, p in enumerate(res.floor_names)}
-          for ch, P in res.by_channel.items()}
+    by = {ch: res.rms(channel=ch) for ch in res.by_channel}
     out = {"case": case, "level": level, "speed": float(speed), "channels": list(channels),
            "wavelength_band_m": [float(wavelength_min_m), float(wavelength_max_m)], "control": control,
            "weighted_rms": wrms, "rms": res.rms(weighting=None), "band_shares": shares,
@@ -152,7 +148,7 @@ def _cmd(args: argparse.Namespace) -> int:
         return 0
     print(f"metro vehicle, case {out['case']}, ERRI B176 {out['level']}, {out['speed']:g} m/s, "
           f"{'/'.join(out['channels'])}, wavelengths {args.lmin:g}-{args.lmax:g} m, control {out['control']}")
-    names = list(out["band_shares"][next(iter(out["band_shares"]))])
+    names = [_band(lo, hi) for lo, hi in BANDS_HZ]
     print(f"{'point':14s} {'Wk RMS':>8s} {'RMS':>8s}  " + " ".join(f"{b + ' Hz':>9s}" for b in names))
     for p, v in out["weighted_rms"].items():
         print(f"{p:14s} {v:8.4f} {out['rms'][p]:8.4f}  " + " ".join(f"{out['band_shares'][p][b]:9.2f}" for b in names))
@@ -171,7 +167,8 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("ride-psd", help="metro-straight in the frequency domain (linear vehicle, track PSD)",
                               description="Floor-acceleration PSDs of the linearised metro vehicle on ERRI B176 track: "
-                                          "weighted RMS, band and channel shares, ideal ZRoB force demand.")
+                                          "weighted RMS, band and channel shares, and the actuator force a controller "
+                                          "asks for (ideal, ZRoB or ZRmB).")
     p.add_argument("--case", default="nominal", choices=METRO_CASES, help="plant case (default nominal)")
     p.add_argument("--level", default="high", choices=("low", "high"), help="ERRI B176 level (default high)")
     p.add_argument("--speed", type=float, default=22.22, help="m/s (default 22.22)")

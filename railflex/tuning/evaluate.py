@@ -310,8 +310,7 @@ class Evaluator:
         from railflex.control import piezo
 
         design = self.design(self.config(params).control, params)
-        lim = piezo.actuator_limits(design["actuators"])
-        return float(np.min(np.abs(lim["gain"]) * np.minimum(np.abs(lim["voltage_min"]), np.abs(lim["voltage_max"]))))
+        return float(piezo.actuator_limits(design["actuators"])["max_force"].min())
 
     # ------------------------------------------------------------------ frequency domain
     def linear(self, params: Mapping | None = None) -> Metrics:
@@ -326,8 +325,8 @@ class Evaluator:
         ``sim_s`` is 0 and ``wall_s`` the time of the evaluation; the linear models are cached
         per plant case and placement like the simulations."""
         from railflex.mjcf.build import BuildOptions
-        from railflex.mjcf.ride import ride_psd, track_state_space, with_runtime_controller
-        from railflex.scenarios.metro_common import plant_basis
+        from railflex.mjcf.ride import ride_psd, track_state_space
+        from railflex.scenarios.metro_common import metro_linear_loop
 
         if self.scenario != "metro-straight":
             raise ConfigError(f"linear: expected scenario 'metro-straight' (track input), got '{self.scenario}'")
@@ -345,12 +344,7 @@ class Evaluator:
             key = ("linear", case, options, design["placement"])
             if key not in self._plants:
                 self._plants[key] = track_state_space(vehicle, externals=sim.force_elements)
-            ss = self._plants[key]
-            if self.variant != "uncontrolled":
-                ss = with_runtime_controller(ss, vehicle, design["feedback"],
-                                             observer=design["observer"] if self.variant == "observer" else None,
-                                             basis=plant_basis(design, vehicle), sensor_lowpass_hz=c.lowpass_hz,
-                                             highpass_hz=c.highpass_hz, output_lowpass_hz=c.output_lowpass_hz)
+            ss = metro_linear_loop(design, c, self.variant, vehicle, self._plants[key])
             res = ride_psd(ss, spectrum=f"erri-b176-{t.level}", speed=t.speed, channels=t.channels,
                            wavelength_min_m=t.wavelength_min_m, wavelength_max_m=t.wavelength_max_m)
             w, r = res.rms(), res.rms(weighting=None)
