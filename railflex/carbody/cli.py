@@ -9,24 +9,33 @@ from dataclasses import replace
 __all__ = ["register"]
 
 
-def _parse_target(text: str) -> tuple[str, float]:
+def _parse_target(text: str) -> tuple[str | int, float]:
     label, _, value = text.rpartition("=")
     if not label:
-        raise argparse.ArgumentTypeError(f"target: expected LABEL=HZ (e.g. 'torsion=9.9'), got '{text}'")
-    return label.replace("_", " "), float(value)
+        raise argparse.ArgumentTypeError(f"target: expected LABEL=HZ or INDEX=HZ (e.g. 'torsion=9.9', '3=11.1'), got '{text}'")
+    try:
+        hz = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"target '{text}': frequency '{value}' is not a number") from None
+    if label.isdigit():
+        return int(label), hz  # elastic-mode index, 0 = first
+    return label.replace("_", " "), hz
 
 
 def _run(args: argparse.Namespace) -> int:
-    from railflex.carbody.calibrate import DEFAULT_KNOBS, DEFAULT_TARGETS, calibrate
+    from railflex.carbody.calibrate import (DEFAULT_KNOBS, DEFAULT_TARGETS, TAB_8_5_KNOBS, TAB_8_5_TARGETS, TAB_8_5_WEIGHTS,
+                                            calibrate)
     from railflex.carbody.metro_fe import MetroCarParams
 
     p = MetroCarParams() if args.mesh_size is None else replace(MetroCarParams(), mesh_size=args.mesh_size)
-    res = calibrate(p, knobs=args.knobs or DEFAULT_KNOBS, targets=args.target or DEFAULT_TARGETS,
-                    max_evaluations=args.max_evaluations)
+    targets = args.target or (TAB_8_5_TARGETS if args.tab_8_5 else DEFAULT_TARGETS)
+    weights = TAB_8_5_WEIGHTS if args.tab_8_5 and not args.target else None
+    knobs = args.knobs or (TAB_8_5_KNOBS if args.tab_8_5 else DEFAULT_KNOBS)
+    res = calibrate(p, knobs=knobs, targets=targets, weights=weights, max_evaluations=args.max_evaluations)
     out = {
         "values": res.values,
         "targets": [{"label": lab, "target_hz": t, "frequency_hz": float(f), "error": float(e)}
-                    for (lab, t), f, e in zip(args.target or DEFAULT_TARGETS, res.target_frequencies_hz, res.errors)],
+                    for (lab, t), f, e in zip(targets, res.target_frequencies_hz, res.errors)],
         "modes": [{"frequency_hz": float(f), "label": lab} for f, lab in zip(res.frequencies_hz, res.labels)],
         "mass_kg": p.total_mass,
         "evaluations": res.n_evaluations,
@@ -38,7 +47,8 @@ def _run(args: argparse.Namespace) -> int:
         for k, v in res.values.items():
             print(f"{k:20s} {v:.6g}")
         for t in out["targets"]:
-            print(f"{t['label']:22s} {t['frequency_hz']:7.3f} Hz (target {t['target_hz']:.3f}, error {100 * t['error']:+.2f} %)")
+            name = t["label"] if isinstance(t["label"], str) else f"elastic mode {t['label'] + 1}"
+            print(f"{name:22s} {t['frequency_hz']:7.3f} Hz (target {t['target_hz']:.3f}, error {100 * t['error']:+.2f} %)")
     return 0
 
 
@@ -46,7 +56,11 @@ def register(subparsers) -> None:
     ps = subparsers.add_parser("calibrate-carbody", help="fit metro car-body parameters to target mode frequencies")
     ps.add_argument("--knobs", nargs="+", help="MetroCarParams fields to adjust (default: wall_skin ring_frame_scale cab_end_skin)")
     ps.add_argument("--target", nargs="+", type=_parse_target,
-                    help="LABEL=HZ in mode order, e.g. vertical_bending=8.6 diagonal_distortion=9.375 torsion=9.9")
+                    help="LABEL=HZ in mode order, e.g. vertical_bending=8.6 diagonal_distortion=9.375 torsion=9.9, "
+                         "or INDEX=HZ for an elastic mode by index (0 = first), e.g. 3=11.1")
+    ps.add_argument("--tab-8-5", action="store_true",
+                    help="the shipped calibration: the seed's Tab 8.5 column A (first ten modes) and a 17th mode at 25 Hz, "
+                         "with its weights and knobs (--knobs / --target override)")
     ps.add_argument("--mesh-size", type=float, default=None, help="element size inside the optimiser (m)")
     ps.add_argument("--max-evaluations", type=int, default=30)
     ps.add_argument("--json", action="store_true")
