@@ -38,9 +38,12 @@ Measured (seed Tab 8.5 column A study, 0.25 m mesh):
 - Adding those shifts as mass targets (94 evaluations) ends at -21 / -15 % with modes 4-10 up
   to +9 % off.
 - A stiffer floor is what brings the shifts to the seed's (floor skin x2: -17.9 / -8.9 %, 0.4 m
-  mesh), and it raises the floor modes again. With these knobs the seed's spectrum and its
-  mass-modification shifts pull apart, so the shipped defaults keep the three named modes and
-  the lowered shifts (-19.4 / -9.5 %).
+  mesh), and it raises the floor modes again.
+- Asking only for the three named modes, the 17th mode at 25.5 Hz and the lowered shifts (the
+  knobs above plus floor depth and carlines, 94 evaluations from the defaults) stays near the
+  start: 8.45 / 9.34 / 9.92 Hz, 17th at 28.9 Hz, shifts -19.5 / -9.9 %.
+- With these knobs the seed's spectrum and its mass-modification shifts pull apart, so the
+  shipped defaults keep the three named modes and the lowered shifts (-19.4 / -9.5 %).
 
 Public names: :data:`DEFAULT_TARGETS`, :data:`DEFAULT_KNOBS`, :data:`TAB_8_5_TARGETS`,
 :data:`TAB_8_5_WEIGHTS`, :data:`TAB_8_5_KNOBS`, :class:`CalibrationResult`,
