@@ -6,7 +6,7 @@ from dataclasses import replace
 import pytest
 
 from railflex.carbody.calibrate import calibrate, car_modes
-from railflex.carbody.cli import _parse_target
+from railflex.carbody.cli import _parse_shift, _parse_target
 from railflex.carbody.metro_fe import MetroCarParams
 from railflex.errors import InputError
 
@@ -18,6 +18,10 @@ def test_target_parsing_and_bad_knob():
         _parse_target("8.6")
     with pytest.raises(argparse.ArgumentTypeError, match="not a number"):
         _parse_target("torsion=fast")
+    assert _parse_shift("vertical_bending=-0.17") == ("vertical bending", -0.17)
+    for bad in ("3=-0.1", "torsion=-2", "torsion=x"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            _parse_shift(bad)
     with pytest.raises(InputError, match="knobs"):
         calibrate(knobs=("no_such_field",))
     with pytest.raises(InputError, match="knobs"):

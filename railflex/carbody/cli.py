@@ -22,21 +22,39 @@ def _parse_target(text: str) -> tuple[str | int, float]:
     return label.replace("_", " "), hz
 
 
+def _parse_shift(text: str) -> tuple[str, float]:
+    label, _, value = text.rpartition("=")
+    if not label or label.isdigit():
+        raise argparse.ArgumentTypeError(f"lowered: expected LABEL=CHANGE (e.g. 'vertical_bending=-0.17'), got '{text}'")
+    try:
+        change = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"lowered '{text}': change '{value}' is not a number") from None
+    if not -1.0 < change < 1.0:
+        raise argparse.ArgumentTypeError(f"lowered '{text}': expected a relative change between -1 and 1, got {change}")
+    return label.replace("_", " "), change
+
+
 def _run(args: argparse.Namespace) -> int:
     from railflex.carbody.calibrate import (DEFAULT_KNOBS, DEFAULT_TARGETS, TAB_8_5_KNOBS, TAB_8_5_TARGETS, TAB_8_5_WEIGHTS,
                                             calibrate)
     from railflex.carbody.metro_fe import MetroCarParams
+    from railflex.carbody.variants import LOWERED_MASSES
 
     p = MetroCarParams() if args.mesh_size is None else replace(MetroCarParams(), mesh_size=args.mesh_size)
     targets = args.target or (TAB_8_5_TARGETS if args.tab_8_5 else DEFAULT_TARGETS)
     weights = TAB_8_5_WEIGHTS if args.tab_8_5 and not args.target else None
     knobs = args.knobs or (TAB_8_5_KNOBS if args.tab_8_5 else DEFAULT_KNOBS)
-    res = calibrate(p, knobs=knobs, targets=targets, weights=weights, max_evaluations=args.max_evaluations)
+    mass_targets = tuple((LOWERED_MASSES, label, change) for label, change in (args.lowered or ()))
+    res = calibrate(p, knobs=knobs, targets=targets, weights=weights, mass_targets=mass_targets,
+                    max_evaluations=args.max_evaluations, workers=args.workers)
     out = {
         "values": res.values,
         "targets": [{"label": lab, "target_hz": t, "frequency_hz": float(f), "error": float(e)}
                     for (lab, t), f, e in zip(targets, res.target_frequencies_hz, res.errors)],
         "modes": [{"frequency_hz": float(f), "label": lab} for f, lab in zip(res.frequencies_hz, res.labels)],
+        "lowered": [{"label": lab, "target_change": c, "change": float(a)}
+                    for (_, lab, c), a in zip(mass_targets, res.mass_changes)],
         "mass_kg": p.total_mass,
         "evaluations": res.n_evaluations,
         "success": res.success,
@@ -49,6 +67,8 @@ def _run(args: argparse.Namespace) -> int:
         for t in out["targets"]:
             name = t["label"] if isinstance(t["label"], str) else f"elastic mode {t['label'] + 1}"
             print(f"{name:22s} {t['frequency_hz']:7.3f} Hz (target {t['target_hz']:.3f}, error {100 * t['error']:+.2f} %)")
+        for t in out["lowered"]:
+            print(f"lowered {t['label']:14s} {100 * t['change']:+7.2f} % (target {100 * t['target_change']:+.2f} %)")
     return 0
 
 
@@ -61,6 +81,10 @@ def register(subparsers) -> None:
     ps.add_argument("--tab-8-5", action="store_true",
                     help="the shipped calibration: the seed's Tab 8.5 column A (first ten modes) and a 17th mode at 25 Hz, "
                          "with its weights and knobs (--knobs / --target override)")
+    ps.add_argument("--lowered", nargs="+", type=_parse_shift,
+                    help="mass-modification targets: relative changes of labelled modes when the lowered variant's masses "
+                         "are added, e.g. vertical_bending=-0.17 diagonal_distortion=-0.07 (seed 9.3)")
+    ps.add_argument("--workers", type=int, default=1, help="processes for the finite-difference Jacobian")
     ps.add_argument("--mesh-size", type=float, default=None, help="element size inside the optimiser (m)")
     ps.add_argument("--max-evaluations", type=int, default=30)
     ps.add_argument("--json", action="store_true")
