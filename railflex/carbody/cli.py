@@ -36,6 +36,8 @@ def _parse_shift(text: str) -> tuple[str, float]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from railflex.carbody.calibrate import (DEFAULT_KNOBS, DEFAULT_TARGETS, TAB_8_5_KNOBS, TAB_8_5_TARGETS, TAB_8_5_WEIGHTS,
                                             calibrate)
     from railflex.carbody.metro_fe import MetroCarParams
@@ -53,7 +55,8 @@ def _run(args: argparse.Namespace) -> int:
         "targets": [{"label": lab, "target_hz": t, "frequency_hz": float(f), "error": float(e)}
                     for (lab, t), f, e in zip(targets, res.target_frequencies_hz, res.errors)],
         "modes": [{"frequency_hz": float(f), "label": lab} for f, lab in zip(res.frequencies_hz, res.labels)],
-        "lowered": [{"label": lab, "target_change": c, "change": float(a)}
+        # a label missing among the computed modes has no shift: null, not NaN (strict JSON)
+        "lowered": [{"label": lab, "target_change": c, "change": float(a) if np.isfinite(a) else None}
                     for (_, lab, c), a in zip(mass_targets, res.mass_changes)],
         "mass_kg": p.total_mass,
         "evaluations": res.n_evaluations,
@@ -68,7 +71,8 @@ def _run(args: argparse.Namespace) -> int:
             name = t["label"] if isinstance(t["label"], str) else f"elastic mode {t['label'] + 1}"
             print(f"{name:22s} {t['frequency_hz']:7.3f} Hz (target {t['target_hz']:.3f}, error {100 * t['error']:+.2f} %)")
         for t in out["lowered"]:
-            print(f"lowered {t['label']:14s} {100 * t['change']:+7.2f} % (target {100 * t['target_change']:+.2f} %)")
+            got = "  (mode not found)" if t["change"] is None else f"{100 * t['change']:+7.2f} %"
+            print(f"lowered {t['label']:14s} {got} (target {100 * t['target_change']:+.2f} %)")
     return 0
 
 
