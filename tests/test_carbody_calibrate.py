@@ -57,7 +57,7 @@ def test_index_target_and_section_knob():
 
 @pytest.mark.slow
 def test_mass_modification_target():
-    """The lowered variant's bending shift as a target, checked against an independent build."""
+    """The lowered variant's bending shift as a target; the reported shift recomputed from a fresh build."""
     from railflex.carbody.calibrate import _first_of, _full_modes
     from railflex.carbody.metro_fe import build_metro_fe
     from railflex.carbody.variants import LOWERED_MASSES, lowered_model

@@ -159,6 +159,11 @@ def test_ride_psd_cli_json(capsys):
     assert main(["ride-psd", "--json", "--channels", "vertical", "--lmin", "3"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["wavelength_band_m"] == [3.0, 150.0] and out["actuator_force_rms_n"] is None
+    # the arguments not given are metro-straight's shipped track
+    from railflex.scenarios.runner import resolve_config
+
+    t = resolve_config("metro-straight").track
+    assert (out["level"], out["speed"]) == (t.level, t.speed)
     assert set(out["weighted_rms"]) == {f"{s}_{p}" for s in ("bogie1", "mid", "bogie2") for p in ("left", "centre", "right")}
     assert out["band_shares"]["mid_centre"]["7-11"] < 0.15
     assert sum(out["band_shares"]["mid_centre"].values()) == pytest.approx(1.0, abs=0.01)

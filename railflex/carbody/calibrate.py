@@ -54,6 +54,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from itertools import repeat
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -165,10 +166,6 @@ def _evaluate(params: MetroCarParams, n_modes: int, mass_sets: tuple) -> tuple:
         fp, lp, _ = _full_modes(lowered_model(model, masses), n_modes)
         pert.append((fp, lp))
     return f, labels, pert, True
-
-
-def _evaluate_star(args):
-    return _evaluate(*args)
 
 
 def calibrate(
@@ -318,8 +315,8 @@ def calibrate(
             from concurrent.futures import ProcessPoolExecutor
 
             with ProcessPoolExecutor(max_workers=min(int(workers), len(todo))) as pool:
-                args = [(with_values(base, x0 * np.exp(xj)), n_modes, mass_sets) for xj in todo]
-                for xj, out in zip(todo, pool.map(_evaluate_star, args)):
+                ps = [with_values(base, x0 * np.exp(xj)) for xj in todo]
+                for xj, out in zip(todo, pool.map(_evaluate, ps, repeat(n_modes), repeat(mass_sets))):
                     cache[key_of(xj)] = out
                     count[0] += 1
         J = np.empty((r0.size, len(x)))

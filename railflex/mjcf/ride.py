@@ -194,18 +194,18 @@ def track_state_space(vehicle, *, externals=(), eps: float = 1e-6) -> TrackState
     B_ctrl = np.zeros((n, n_act))
     act_force = np.zeros((n_act, n))
     act_force_u = np.zeros(n_act)
+    act_stroke = np.zeros((n_act, n))
     if n_act:
         h = 1.0  # V: the forces are linear in the voltage
         for j in range(n_act):
             u = np.zeros(n_act)
             u[j] = h
             B_ctrl[:, j] = (column(ctrl=u) - column(ctrl=-u)) / (2 * h)
-        # F = f_v U - k G q (railflex.mjcf.build: act_fv, act_k, act_G over the modal coordinates)
-        act_force[:, np.asarray(vehicle.mode_dadr)] = -vehicle.act_k[:, None] * vehicle.act_G
+        # F = f_v U - k G q, stroke G q (railflex.mjcf.build: act_fv, act_k, act_G over the modal coordinates)
+        dadr = np.asarray(vehicle.mode_dadr)
+        act_force[:, dadr] = -vehicle.act_k[:, None] * vehicle.act_G
         act_force_u = np.asarray(vehicle.act_fv, float).copy()
-    act_stroke = np.zeros((n_act, n))
-    if n_act:
-        act_stroke[:, np.asarray(vehicle.mode_dadr)] = vehicle.act_G
+        act_stroke[:, dadr] = vehicle.act_G
     return TrackStateSpace(A=A, B_track=B_track, B_ctrl=B_ctrl, J_floor=_floor_jacobian(vehicle), nv=nv,
                            wheelset_x=np.asarray(vehicle.wheelset_x, float), floor_names=tuple(fp.name for fp in vehicle.floor_points),
                            act_force=act_force, act_force_u=act_force_u, gain=np.zeros((n_act, n)),

@@ -73,9 +73,9 @@ def _band(lo: float, hi: float) -> str:
     return f"{lo:g}-{hi:g}"
 
 
-def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.22,
-               channels=("vertical", "cross-level", "alignment"), wavelength_min_m: float = 1.0,
-               wavelength_max_m: float = 150.0, control: str = "none", per_mode: bool = False) -> dict:
+def metro_ride(case: str = "nominal", *, level: str | None = None, speed: float | None = None,
+               channels=None, wavelength_min_m: float | None = None, wavelength_max_m: float | None = None,
+               control: str = "none", per_mode: bool = False) -> dict:
     """Frequency-domain ride of the metro vehicle (see the module docstring); a JSON-ready dict
     ``{case, level, speed, channels, wavelength_band_m, control, weighted_rms: {POINT}, rms:
     {POINT}, band_shares: {POINT: {"lo-hi": share}}, channel_weighted_rms: {CHANNEL: {POINT}},
@@ -85,15 +85,26 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
     "full_state" / "observer" -- ZRoB / ZRmB with the runtime chain of metro-straight's
     configuration (sensor low-pass, LQ observer, state high-pass, command low-pass;
     :func:`railflex.mjcf.ride.with_runtime_controller`), without sampling and voltage limits.
+    The track arguments left None and the controller settings are metro-straight's shipped
+    configuration (:func:`railflex.scenarios.runner.resolve_config`), so the two agree.
     ``per_mode`` (any control but "none") adds ``per_mode: {LABEL: {weighted_rms: {POINT},
     actuator_force_rms_n: [..]}}``: the feedback of one design mode alone, what damping each
     mode costs and gives.
     """
     from railflex.mjcf.build import BuildOptions
     from railflex.mjcf.ride import ride_psd, track_state_space, with_state_feedback
-    from railflex.scenarios.metro_common import (METRO_CASES, MetroControlConfig, metro_case_vehicle, metro_design,
-                                                 metro_linear_loop, plant_basis)
+    from railflex.scenarios.metro_common import (METRO_CASES, metro_case_vehicle, metro_design, metro_linear_loop,
+                                                 plant_basis)
 
+    from railflex.scenarios.runner import resolve_config
+
+    shipped = resolve_config("metro-straight")
+    t = shipped.track
+    level = t.level if level is None else level
+    speed = t.speed if speed is None else speed
+    channels = t.channels if channels is None else channels
+    wavelength_min_m = t.wavelength_min_m if wavelength_min_m is None else wavelength_min_m
+    wavelength_max_m = t.wavelength_max_m if wavelength_max_m is None else wavelength_max_m
     if case not in METRO_CASES:
         raise InputError(f"case: expected one of {list(METRO_CASES)}, got {case!r}")
     if level not in ("low", "high"):
@@ -102,7 +113,7 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
         raise InputError(f"control: expected one of {list(CONTROLS)}, got {control!r}")
     if per_mode and control == "none":
         raise InputError("per_mode: expected a control other than 'none' (the per-mode split of the feedback)")
-    cc = MetroControlConfig()  # the shipped metro-straight controller settings
+    cc = shipped.control
     design = metro_design(cc)
     vehicle, externals, _ = metro_case_vehicle(design, case, options=BuildOptions(), variant="uncontrolled")
     open_loop = track_state_space(vehicle, externals=externals)
@@ -140,14 +151,15 @@ def metro_ride(case: str = "nominal", *, level: str = "high", speed: float = 22.
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    out = metro_ride(args.case, level=args.level, speed=args.speed, channels=tuple(args.channels),
+    out = metro_ride(args.case, level=args.level, speed=args.speed, channels=tuple(args.channels) if args.channels else None,
                      wavelength_min_m=args.lmin, wavelength_max_m=args.lmax, control=args.control,
                      per_mode=args.per_mode)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     print(f"metro vehicle, case {out['case']}, ERRI B176 {out['level']}, {out['speed']:g} m/s, "
-          f"{'/'.join(out['channels'])}, wavelengths {args.lmin:g}-{args.lmax:g} m, control {out['control']}")
+          f"{'/'.join(out['channels'])}, wavelengths {'-'.join(f'{v:g}' for v in out['wavelength_band_m'])} m, "
+          f"control {out['control']}")
     names = [_band(lo, hi) for lo, hi in BANDS_HZ]
     print(f"{'point':14s} {'Wk RMS':>8s} {'RMS':>8s}  " + " ".join(f"{b + ' Hz':>9s}" for b in names))
     for p, v in out["weighted_rms"].items():
@@ -170,11 +182,11 @@ def register(subparsers) -> None:
                                           "weighted RMS, band and channel shares, and the actuator force a controller "
                                           "asks for (ideal, ZRoB or ZRmB).")
     p.add_argument("--case", default="nominal", choices=METRO_CASES, help="plant case (default nominal)")
-    p.add_argument("--level", default="high", choices=("low", "high"), help="ERRI B176 level (default high)")
-    p.add_argument("--speed", type=float, default=22.22, help="m/s (default 22.22)")
-    p.add_argument("--channels", nargs="+", default=["vertical", "cross-level", "alignment"], choices=list(TRACK_CHANNELS))
-    p.add_argument("--lmin", type=float, default=1.0, help="shortest wavelength, m (default 1, as metro-straight)")
-    p.add_argument("--lmax", type=float, default=150.0, help="longest wavelength, m (default 150)")
+    p.add_argument("--level", choices=("low", "high"), help="ERRI B176 level (default: metro-straight's, high)")
+    p.add_argument("--speed", type=float, help="m/s (default: metro-straight's, 22.22)")
+    p.add_argument("--channels", nargs="+", choices=list(TRACK_CHANNELS), help="default: metro-straight's, all three")
+    p.add_argument("--lmin", type=float, help="shortest wavelength, m (default: metro-straight's, 1)")
+    p.add_argument("--lmax", type=float, help="longest wavelength, m (default: metro-straight's, 150)")
     p.add_argument("--control", default="none", choices=CONTROLS,
                    help="ideal: u = -K x on the true states; full_state / observer: ZRoB / ZRmB with the runtime "
                         "filters of metro-straight (linear, no sampling or voltage limits)")
