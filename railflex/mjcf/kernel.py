@@ -30,7 +30,7 @@ from numba.extending import intrinsic
 from railflex.compiled import address_f64, call_controller, call_kernel
 
 __all__ = ["TABLE_FIELDS", "compute_forces", "piezo_forces", "run_loop", "mj_step_address", "mj_function_address", "make_work",
-           "floor_kinematics"]
+           "floor_kinematics", "record_state", "record_outputs", "native_loop"]
 
 TABLE_FIELDS = (
     # bodies (slot 0 = world)
@@ -539,8 +539,10 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     ``mj_kinematics`` and the compiled force-element kernels ``ext_fn`` (addresses, contexts
     ``ext_ctx``; :mod:`railflex.compiled`; ``mj_addr`` = addresses of qpos, qvel, xpos,
     xmat, qfrc_applied, ``mj_dims`` = nq, nv, nbody), which add to it; after the step it
-    advances the series-element states and records every ``rec_every``-th step (element
-    outputs at ``ext_oaddr`` of length ``ext_olen`` into ``r_ext``). Returns the next record
+    advances the series-element states and records every ``rec_every``-th step
+    (:func:`record_state` before it, :func:`record_outputs` after it: the element outputs
+    computed before the step, which ``mj_step`` leaves alone, and those at ``ext_oaddr`` of
+    length ``ext_olen`` into ``r_ext``). Returns the next record
     index. ``piezo_on`` (bool): the piezo actuator forces (:func:`piezo_forces`, voltages
     ``ctrl``) are added to the built-in forces (``BuildOptions(piezo="kernel")``); otherwise
     ``ctrl`` is MuJoCo's ``data.ctrl`` driving tendon motors. Compiled controller
@@ -591,39 +593,93 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
                             mj_dims[0], mj_dims[1], mj_dims[2], ext_ctx[j])
         record = ((s0 + s) % rec_every == 0) and ri < nrec
         if record:
-            r_t[ri] = t0 + s * dt
-            r_qpos[ri, :] = qpos
-            r_qvel[ri, :] = qvel
-            r_el[ri, :el_out.shape[0]] = el_out
-            o = 0
-            for j in range(ext_oaddr.shape[0]):
-                src = numba.carray(address_f64(ext_oaddr[j]), (ext_olen[j],))
-                for i in range(ext_olen[j]):
-                    r_ext[ri, o + i] = src[i]
-                o += ext_olen[j]
+            record_state(ri, t0 + s * dt, qpos, qvel, r_t, r_qpos, r_qvel)
         _call_void_pp(step_addr, mp, dp)
         # series spring-dampers: their end-of-step force is the next state
         for e in range(aux.shape[0]):
             aux[e] = aux_rate[e]
         if record:
-            nk = el_out.shape[0]
-            for j in range(nl_id.shape[0]):  # native tendon links (state of the step start)
-                tid = nl_id[j]
-                r_el[ri, nk + j] = nl_k[j] * (ten_length[tid] - nl_Ls[j]) + nl_d[j] * ten_velocity[tid]
-            floor_kinematics(r_qpos[ri], r_qvel[ri], qacc, cb_qadr, cb_dadr, m_qadr, m_dadr, fp_r, fp_phi,
-                             r_fpos[ri], r_fvel[ri], r_facc[ri], fk_S, fk_T)
-            for j in range(act_G.shape[0]):
-                st = 0.0
-                for k in range(nm):
-                    st += act_G[j, k] * r_qpos[ri, m_qadr[k]]
-                r_stroke[ri, j] = st
-                r_volt[ri, j] = ctrl[j]
-                r_aforce[ri, j] = act_fv[j] * ctrl[j] - act_k[j] * st
-            for j in range(sen_C.shape[0]):
-                y = 0.0
-                for k in range(nm):
-                    y += sen_C[j, k] * r_qpos[ri, m_qadr[k]]
-                r_sens[ri, j] = y
+            record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, qacc,
+                           m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi, ctrl, act_G, act_fv, act_k, sen_C,
+                           r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens,
+                           fk_S, fk_T)
             ri += 1
     return ri
 
+
+@numba.njit(cache=True, nogil=True)
+def record_state(ri, t, qpos, qvel, r_t, r_qpos, r_qvel):
+    """Record ``ri``, before the step: its time and the state at the step start."""
+    r_t[ri] = t
+    r_qpos[ri, :] = qpos
+    r_qvel[ri, :] = qvel
+
+
+@numba.njit(cache=True, nogil=True)
+def record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, qacc,
+                   m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi, ctrl, act_G, act_fv, act_k, sen_C,
+                   r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens, fk_S, fk_T):
+    """Record ``ri``, after the step (whose start state :func:`record_state` put in ``r_qpos[ri]``,
+    ``r_qvel[ri]``): the built-in element outputs ``el_out`` of the step, then the native tendon
+    links' forces (MuJoCo's tendon state, which ``mj_step`` computed at the step start), the
+    outputs of the compiled force-element kernels (addresses ``ext_oaddr``, lengths
+    ``ext_olen``), the floor kinematics with the step's ``qacc``, the actuators' stroke, held
+    voltage ``ctrl`` and force, and the sensors. The reference loop (:func:`run_loop`) and the
+    native loop (:func:`native_loop`) both record through this one function."""
+    nk = el_out.shape[0]
+    nm = m_qadr.shape[0]
+    r_el[ri, :nk] = el_out
+    for j in range(nl_id.shape[0]):  # native tendon links (state of the step start)
+        tid = nl_id[j]
+        r_el[ri, nk + j] = nl_k[j] * (ten_length[tid] - nl_Ls[j]) + nl_d[j] * ten_velocity[tid]
+    o = 0
+    for j in range(ext_oaddr.shape[0]):
+        src = numba.carray(address_f64(ext_oaddr[j]), (ext_olen[j],))
+        for i in range(ext_olen[j]):
+            r_ext[ri, o + i] = src[i]
+        o += ext_olen[j]
+    floor_kinematics(r_qpos[ri], r_qvel[ri], qacc, cb_qadr, cb_dadr, m_qadr, m_dadr, fp_r, fp_phi,
+                     r_fpos[ri], r_fvel[ri], r_facc[ri], fk_S, fk_T)
+    for j in range(act_G.shape[0]):
+        st = 0.0
+        for k in range(nm):
+            st += act_G[j, k] * r_qpos[ri, m_qadr[k]]
+        r_stroke[ri, j] = st
+        r_volt[ri, j] = ctrl[j]
+        r_aforce[ri, j] = act_fv[j] * ctrl[j] - act_k[j] * st
+    for j in range(sen_C.shape[0]):
+        y = 0.0
+        for k in range(nm):
+            y += sen_C[j, k] * r_qpos[ri, m_qadr[k]]
+        r_sens[ri, j] = y
+
+
+@numba.njit(cache=True, nogil=True)
+def native_loop(step_addr, mp, dp, n, dt, t0, s0, rec_every, rec_i0, qpos, qvel, qacc, el_out, ext_oaddr, ext_olen,
+                ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi,
+                ctrl, act_G, act_fv, act_k, sen_C, r_t, r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt,
+                r_aforce, r_stroke, r_sens):
+    """``n`` plain ``mj_step`` calls of a native model (:mod:`railflex.mjcf.native`: the forces and
+    the controller run inside the step, in the passive callback) recording what :func:`run_loop`
+    records, through the same :func:`record_state` / :func:`record_outputs`: ``el_out`` and
+    ``ctrl`` are the callback's blocks of ``data.userdata``. Step ``s0 + s`` is recorded when it
+    is a multiple of ``rec_every``, at time ``t0 + s dt``. Returns the next record index. Runs
+    without the GIL (a ThreadPoolExecutor runs independent native models in parallel).
+    :mod:`railflex.mjcf.native_run` is the Python side. Lives here, beside the recording
+    helpers, so numba's disk cache (which checks a function's own file) sees their changes."""
+    ri = rec_i0
+    nrec = r_t.shape[0]
+    fk_S = np.empty((3, 3))
+    fk_T = np.empty((8, 3))
+    for s in range(n):
+        record = ((s0 + s) % rec_every == 0) and ri < nrec
+        if record:
+            record_state(ri, t0 + s * dt, qpos, qvel, r_t, r_qpos, r_qvel)
+        _call_void_pp(step_addr, mp, dp)
+        if record:
+            record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, qacc,
+                           m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi, ctrl, act_G, act_fv, act_k, sen_C,
+                           r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens,
+                           fk_S, fk_T)
+            ri += 1
+    return ri

@@ -77,6 +77,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -172,6 +173,8 @@ class NativeModel:
     context: np.ndarray
     force_elements: tuple = ()
     controller: object = None
+    track_input: object = None
+    point_forces: object = None
     keep: tuple = field(default=(), repr=False)
 
     def new_data(self) -> mujoco.MjData:
@@ -181,14 +184,21 @@ class NativeModel:
         return data
 
     def reset_data(self, data: mujoco.MjData) -> None:
-        """Back to the initial state: MuJoCo state, userdata, force-element states. Without the
-        callback installed (``mj_forward`` then gives MuJoCo's own forces only)."""
+        """Back to the initial state: MuJoCo state, userdata, force-element states. The callback
+        leaves this model alone meanwhile (``mj_forward`` then gives MuJoCo's own forces only):
+        its mark in the model's numeric is cleared for the call, so the process-global callback
+        stays installed for the models other threads are stepping."""
         v = self.vehicle
         mujoco.mj_resetData(self.model, data)
         data.qpos[:] = v.qpos0
         data.qvel[:] = v.qvel0
-        with _callback_removed():
+        num = self.model.numeric_data
+        mark = num[0]
+        num[0] = 0.0
+        try:
             mujoco.mj_forward(self.model, data)
+        finally:
+            num[0] = mark
         for el in self.force_elements:
             if hasattr(el, "reset"):
                 el.reset(data)
@@ -338,8 +348,8 @@ def native_model(vehicle, *, duration: float, force_elements: Sequence = (), tra
     if int(model.numeric_data[1]) != ctx.ctypes.data:  # pragma: no cover - addresses beyond 2**53
         raise ModelError("native model: the context address does not fit a double exactly")
     return NativeModel(model=model, vehicle=v, dt=dt, n_steps=n_steps, layout=lay, context=ctx,
-                       force_elements=tuple(force_elements), controller=controller,
-                       keep=(arrays, tuple(kernels), cctl))
+                       force_elements=tuple(force_elements), controller=controller, track_input=track_input,
+                       point_forces=point_forces, keep=(arrays, tuple(kernels), cctl))
 
 
 def native_simulation(sim, duration: float, *, track_input=None, point_forces: Callable | None = None,
@@ -514,27 +524,34 @@ def native_callback():
     return numba.cfunc(CALLBACK_SIGNATURE)(body)
 
 
-@contextlib.contextmanager
-def _callback_removed():
-    saved = mujoco.get_mjcb_passive()
-    mujoco.set_mjcb_passive(None)
-    try:
-        yield
-    finally:
-        mujoco.set_mjcb_passive(saved)
+_INSTALL_LOCK = threading.Lock()
+_installed = [0, None]  # nesting depth over all threads, the callback saved by the outermost entry
 
 
 @contextlib.contextmanager
 def passive_callback():
     """Within the context MuJoCo's passive callback is railflex's native one (models without
     the ``railflex_native`` numeric are not affected); the previous callback is restored on
-    exit, also on errors. Refuses to replace another library's callback."""
+    exit, also on errors. Refuses to replace another library's callback.
+
+    Safe from several threads at once (native runs on a ThreadPoolExecutor): the entries are
+    counted over all threads, the first installs the callback and only the last one out
+    restores what was there before, so no thread's steps lose the callback while another
+    thread leaves its context."""
     fn = native_callback()
-    saved = mujoco.get_mjcb_passive()
-    if saved is not None and saved is not fn.ctypes:
-        raise ModelError("native step: another passive callback is installed (mujoco.set_mjcb_passive)")
-    mujoco.set_mjcb_passive(fn.ctypes)
+    with _INSTALL_LOCK:
+        if _installed[0] == 0:
+            saved = mujoco.get_mjcb_passive()
+            if saved is not None and saved is not fn.ctypes:
+                raise ModelError("native step: another passive callback is installed (mujoco.set_mjcb_passive)")
+            _installed[1] = saved
+            mujoco.set_mjcb_passive(fn.ctypes)
+        _installed[0] += 1
     try:
         yield fn
     finally:
-        mujoco.set_mjcb_passive(saved)
+        with _INSTALL_LOCK:
+            _installed[0] -= 1
+            if _installed[0] == 0:
+                mujoco.set_mjcb_passive(_installed[1])
+                _installed[1] = None

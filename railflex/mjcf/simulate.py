@@ -95,7 +95,7 @@ from railflex.errors import InputError
 from railflex.mjcf import kernel
 from railflex.mjcf.health import HealthLimits, HealthMonitor, quiet_mujoco_warnings
 
-__all__ = ["Result", "Simulation"]
+__all__ = ["Result", "Simulation", "record_arrays", "records_result"]
 
 
 @dataclass
@@ -150,6 +150,39 @@ class Result:
     def real_time_factor(self) -> float:
         span = float(self.time[-1] - self.time[0]) if self.time.size > 1 else 0.0
         return span / self.wall_time if self.wall_time > 0 else float("inf")
+
+
+def record_arrays(vehicle, nrec: int) -> dict:
+    """The record arrays of a run of ``vehicle`` with ``nrec`` samples (``r_t``, ``r_qpos``, ...;
+    what :func:`railflex.mjcf.kernel.record_state` / ``record_outputs`` fill). ``r_t`` starts as
+    NaN: it marks the samples a failed run did not reach."""
+    m = vehicle.model
+    nf, ne = len(vehicle.floor_points), len(vehicle.output_names)
+    n_act, n_sen = len(vehicle.actuators), len(vehicle.sensors)
+    return dict(
+        r_t=np.full(nrec, np.nan), r_qpos=np.zeros((nrec, m.nq)), r_qvel=np.zeros((nrec, m.nv)),
+        r_fpos=np.zeros((nrec, nf, 3)), r_fvel=np.zeros((nrec, nf, 3)), r_facc=np.zeros((nrec, nf, 3)),
+        r_el=np.zeros((nrec, ne)), r_volt=np.zeros((nrec, n_act)), r_aforce=np.zeros((nrec, n_act)),
+        r_stroke=np.zeros((nrec, n_act)), r_sens=np.zeros((nrec, n_sen)),
+    )
+
+
+def records_result(vehicle, rec: dict, extra: dict, *, wall_time: float, steps: int, compile_time: float) -> Result:
+    """The :class:`Result` of the record arrays ``rec`` (:func:`record_arrays`) and the
+    force-element outputs ``extra`` of a run of ``vehicle``."""
+    v = vehicle
+    qp = rec["r_qpos"]
+    return Result(
+        time=rec["r_t"], floor_names=tuple(fp.name for fp in v.floor_points),
+        floor_pos=rec["r_fpos"], floor_vel=rec["r_fvel"], floor_acc=rec["r_facc"],
+        modal_q=qp[:, v.mode_qadr], modal_qd=rec["r_qvel"][:, v.mode_dadr], qpos=qp, qvel=rec["r_qvel"],
+        element_names=v.output_names, element_forces=rec["r_el"],
+        actuator_names=tuple(a.name for a in v.actuators), voltage=rec["r_volt"],
+        actuator_force=rec["r_aforce"], actuator_stroke=rec["r_stroke"],
+        sensor_names=tuple(x.name for x in v.sensors), sensors=rec["r_sens"],
+        extra={k: np.asarray(val) for k, val in extra.items()}, wall_time=wall_time, steps=steps,
+        compile_time=compile_time,
+    )
 
 
 def _ceil_div(a: int, b: int) -> int:
@@ -284,15 +317,7 @@ class Simulation:
             chunk = n_per
 
         nrec = (n_steps + record_every - 1) // record_every
-        nf = len(v.floor_points)
-        ne = len(v.output_names)
-        rec = dict(
-            # r_t: every entry is written; NaN marks the samples a failed chunk did not reach
-            r_t=np.full(nrec, np.nan), r_qpos=np.zeros((nrec, m.nq)), r_qvel=np.zeros((nrec, m.nv)),
-            r_fpos=np.zeros((nrec, nf, 3)), r_fvel=np.zeros((nrec, nf, 3)), r_facc=np.zeros((nrec, nf, 3)),
-            r_el=np.zeros((nrec, ne)), r_volt=np.zeros((nrec, n_act)), r_aforce=np.zeros((nrec, n_act)),
-            r_stroke=np.zeros((nrec, n_act)), r_sens=np.zeros((nrec, n_sen)),
-        )
+        rec = record_arrays(v, nrec)
         extra: dict[str, list] = {}
         if kernels is not None:
             ext_fn = np.array([k.address for k in kernels], np.int64)
@@ -410,18 +435,7 @@ class Simulation:
             for (name, _), ln in zip(outs, ext_olen):
                 extra[name] = r_ext[:ri, o:o + ln]
                 o += ln
-        qp = rec["r_qpos"]
-        return Result(
-            time=rec["r_t"], floor_names=tuple(fp.name for fp in v.floor_points),
-            floor_pos=rec["r_fpos"], floor_vel=rec["r_fvel"], floor_acc=rec["r_facc"],
-            modal_q=qp[:, v.mode_qadr], modal_qd=rec["r_qvel"][:, v.mode_dadr], qpos=qp, qvel=rec["r_qvel"],
-            element_names=v.output_names, element_forces=rec["r_el"],
-            actuator_names=tuple(a.name for a in v.actuators), voltage=rec["r_volt"],
-            actuator_force=rec["r_aforce"], actuator_stroke=rec["r_stroke"],
-            sensor_names=tuple(x.name for x in v.sensors), sensors=rec["r_sens"],
-            extra={k: np.asarray(val) for k, val in extra.items()}, wall_time=wall, steps=n_steps,
-            compile_time=compile_time,
-        )
+        return records_result(v, rec, extra, wall_time=wall, steps=n_steps, compile_time=compile_time)
 
     def _element_kernels(self):
         """Compiled kernels of all force elements, or None if one has none (Python loop)."""

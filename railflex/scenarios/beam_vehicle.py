@@ -30,7 +30,8 @@ band (0.25 ms step, samples at the 1 kHz controller rate: centre 0.40 m/s^2; at 
 0.046, 12 % below the converged 0.053).
 
 Pipeline: :func:`build_design` (per case: body, stacks, controller) -> :func:`case_vehicle` ->
-:func:`run_case` (with :func:`excitation`) -> metrics; the benchmarks call the same functions.
+:func:`run_case` (with :func:`excitation`; = :func:`prepare_case`, the run on the "reference" or
+"native" engine, :func:`finish_case`) -> metrics; the benchmarks call the same functions.
 
 Public names: :class:`BeamVehicleConfig`, :class:`TrackConfig`, :class:`ControlConfig`,
 :class:`BeamDesign`, :func:`run` and the pipeline functions above.
@@ -56,7 +57,6 @@ from railflex.flexbody.body import FlexibleBody
 from railflex.flexbody.library import load_body
 from railflex.mjcf.beam_body import free_free_beam_body
 from railflex.mjcf.build import BuildOptions, FloorPoint, build_vehicle
-from railflex.mjcf.chunked import run_chunked
 from railflex.mjcf.parameters import beam_params
 from railflex.mjcf.vehicle import VehicleParams
 from railflex.mjcf.simulate import Simulation
@@ -64,12 +64,13 @@ from railflex.mjcf.track_excitation import track_input
 from railflex.scenarios.checks import (check_band, check_distinct, check_filters, check_output_rate,
                                        check_rate_multiple, check_settle)
 from railflex.scenarios.config import param
+from railflex.scenarios.pipeline import PreparedCase, check_engine, run_prepared
 from railflex.scenarios.result import Result, Run, metrics_object
 from railflex.scenarios.signals import spectra_of
 from railflex.scenarios.vehicle_series import actuator_series, case_metrics, vehicle_scene, vehicle_series
 
 __all__ = ["BeamVehicleConfig", "TrackConfig", "ControlConfig", "BeamDesign", "run", "build_design", "case_duration",
-           "excitation", "case_vehicle", "make_controller", "run_case"]
+           "excitation", "case_vehicle", "make_controller", "run_case", "prepare_case", "finish_case"]
 
 Variant = Literal["uncontrolled", "observer", "full_state", "rigid"]
 Case = Literal["nominal", "weakened"]
@@ -277,34 +278,50 @@ def make_controller(cfg, design: BeamDesign, variant, vehicle):
     return ZeroedController(inner, T=design.sensor_combination, y0=vehicle.sen_C @ q0, q0=q0)
 
 
-def run_case(cfg: BeamVehicleConfig, design: BeamDesign, case: str, variant: str, *, excitation: dict,
-             progress: bool = False):
-    """One (case, variant) run: (series, metrics, vehicle, run arrays, note or None)."""
+def prepare_case(cfg: BeamVehicleConfig, design: BeamDesign, case: str, variant: str, *,
+                 excitation: dict) -> PreparedCase:
+    """One (case, variant) run, ready to run (:class:`~railflex.scenarios.pipeline.PreparedCase`:
+    the vehicle's Simulation, the track input ``excitation``, the controller, the case's
+    duration and recording; ``note`` says when the vehicle was built without gravity)."""
     fs = cfg.output_rate_hz
     steps_per_sample = int(round(1.0 / (fs * cfg.timestep)))
     record_every = max(1, steps_per_sample // 2)  # record at >= 2 x the output rate, then FIR-decimate
-    factor = steps_per_sample // record_every
-    duration = case_duration(cfg, case)
-    active = variant in ("observer", "full_state")
     vehicle, note = case_vehicle(cfg, design, variant)
-    sim = Simulation(vehicle)
-    trk = excitation["track_input"]
-    out = run_chunked(sim, duration, progress=progress, desc=f"beam-vehicle {case}/{variant}",
-                      track_input=trk, controller=make_controller(cfg, design, variant, vehicle),
-                      record_every=record_every, decimate=factor)
+    inputs = {"track_input": excitation["track_input"], "controller": make_controller(cfg, design, variant, vehicle)}
+    return PreparedCase(case=case, variant=variant, simulation=Simulation(vehicle), inputs=inputs,
+                        duration=case_duration(cfg, case), record_every=record_every,
+                        decimate=steps_per_sample // record_every, desc=f"beam-vehicle {case}/{variant}",
+                        active=variant in ("observer", "full_state"), note=note)
+
+
+def finish_case(cfg: BeamVehicleConfig, prep: PreparedCase, out):
+    """(series, metrics, vehicle, run arrays, note or None) of the run arrays ``out`` of ``prep``."""
+    fs = cfg.output_rate_hz
+    vehicle = prep.vehicle
     q_static = vehicle.qpos0[vehicle.mode_qadr] if vehicle.n_modes else None
     springs = [n for n in vehicle.output_names if n.startswith("air_spring") and n.endswith(".fz")]
-    series = vehicle_series(vehicle, out, points=POINTS, fs=fs, track=trk, element_outputs=springs,
-                            modal_reference=q_static)
+    series = vehicle_series(vehicle, out, points=POINTS, fs=fs, track=prep.inputs["track_input"],
+                            element_outputs=springs, modal_reference=q_static)
     metrics = case_metrics(vehicle, out, series, points=POINTS, settle_index=int(round(cfg.settle * fs)),
-                           active=active)
-    if active:
+                           active=prep.active)
+    if prep.active:
         series = actuator_series(series, vehicle, active=True)
-    return series, metrics, vehicle, out, note
+    return series, metrics, vehicle, out, prep.note
 
 
-def run(cfg: BeamVehicleConfig, *, progress: bool = False) -> Result:
-    """Run every configured case and variant."""
+def run_case(cfg: BeamVehicleConfig, design: BeamDesign, case: str, variant: str, *, excitation: dict,
+             progress: bool = False, engine: str = "reference"):
+    """One (case, variant) run on ``engine`` ("reference" or "native",
+    :func:`railflex.scenarios.pipeline.run_prepared`): (series, metrics, vehicle, run arrays,
+    note or None)."""
+    check_engine(engine)
+    prep = prepare_case(cfg, design, case, variant, excitation=excitation)
+    return finish_case(cfg, prep, run_prepared(prep, engine=engine, progress=progress))
+
+
+def run(cfg: BeamVehicleConfig, *, progress: bool = False, engine: str = "reference") -> Result:
+    """Run every configured case and variant on ``engine`` ("reference" or "native")."""
+    check_engine(engine)
     fs = cfg.output_rate_hz
     runs, notes, timing, scene = [], [], [], None
     cases: dict[str, dict] = {}
@@ -315,7 +332,7 @@ def run(cfg: BeamVehicleConfig, *, progress: bool = False) -> Result:
         variants = {}
         for variant in cfg.variants:
             series, metrics, vehicle, out, note = run_case(cfg, design, case, variant, excitation=inputs,
-                                                           progress=progress)
+                                                           progress=progress, engine=engine)
             if note:
                 notes.append(f"- `{case}/{variant}`: {note}.")
             variants[variant] = metrics

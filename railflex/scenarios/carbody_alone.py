@@ -14,7 +14,8 @@ Variants: ``uncontrolled``, ``full_state`` (ZRoB), ``observer`` (LQ observer, ZR
 controller of :mod:`railflex.scenarios.metro_common`. Metrics at the nine floor points.
 
 Pipeline (the functions ``railflex run`` and the tuning evaluator call): :func:`build_design`,
-:func:`excitation`, :func:`run_case`, :func:`stability_margins`.
+:func:`excitation`, :func:`run_case` (= :func:`prepare_case`, the run on an engine, :func:`finish_case`),
+:func:`stability_margins`.
 
 Public names: :class:`CarbodyAloneConfig`, :func:`run`, :func:`spring_forces` and the pipeline
 functions above.
@@ -34,12 +35,13 @@ from railflex.mjcf.build import BuildOptions
 from railflex.scenarios import metro_common
 from railflex.scenarios.config import param
 from railflex.scenarios.metro_common import CaseRun, MetroControlConfig, MetroDesign, check_run_timing
-from railflex.scenarios.pipeline import BuildCache
+from railflex.scenarios.pipeline import BuildCache, PreparedCase, check_engine, run_prepared
 from railflex.scenarios.result import FLOOR_POINTS, Result, Run, Series, metrics_object
 from railflex.scenarios.signals import spectra_of
 from railflex.scenarios.vehicle_series import vehicle_scene
 
-__all__ = ["CarbodyAloneConfig", "run", "spring_forces", "build_design", "excitation", "run_case", "stability_margins"]
+__all__ = ["CarbodyAloneConfig", "run", "spring_forces", "build_design", "excitation", "run_case", "prepare_case",
+           "finish_case", "stability_margins"]
 
 Variant = Literal["uncontrolled", "full_state", "observer"]
 Pattern = Literal["bending", "torsion"]
@@ -111,12 +113,27 @@ def excitation(cfg: CarbodyAloneConfig, design: MetroDesign, case: str, *, cache
     return {"point_forces": build() if cache is None else cache.get(key, build)}
 
 
+def prepare_case(cfg: CarbodyAloneConfig, design: MetroDesign, case: str, variant: str, *,
+                 cache: BuildCache | None = None) -> PreparedCase:
+    """One (pattern, variant) run of the nominal car body on its air springs, ready to run
+    (:func:`railflex.scenarios.metro_common.prepare_case`)."""
+    return metro_common.prepare_case(cfg, design, "nominal", variant, excitation=excitation(cfg, design, case, cache=cache),
+                                     options=BuildOptions(timestep=cfg.timestep, mode="carbody_alone"),
+                                     desc=f"carbody-alone {case}/{variant}", cache=cache)
+
+
+def finish_case(cfg: CarbodyAloneConfig, prep: PreparedCase, out) -> CaseRun:
+    """Series and metrics of the run arrays ``out`` of :func:`prepare_case`'s run."""
+    return metro_common.finish_case(cfg, prep, out)
+
+
 def run_case(cfg: CarbodyAloneConfig, design: MetroDesign, case: str, variant: str, *,
-             cache: BuildCache | None = None, progress: bool = False) -> CaseRun:
-    """One (pattern, variant) run of the nominal car body on its air springs."""
-    return metro_common.run_case(cfg, design, "nominal", variant, excitation=excitation(cfg, design, case, cache=cache),
-                                 options=BuildOptions(timestep=cfg.timestep, mode="carbody_alone"), progress=progress,
-                                 desc=f"carbody-alone {case}/{variant}", cache=cache)
+             cache: BuildCache | None = None, progress: bool = False, engine: str = "reference") -> CaseRun:
+    """One (pattern, variant) run of the nominal car body on its air springs, on ``engine``
+    ("reference" or "native", :func:`railflex.scenarios.pipeline.run_prepared`)."""
+    check_engine(engine)
+    prep = prepare_case(cfg, design, case, variant, cache=cache)
+    return finish_case(cfg, prep, run_prepared(prep, engine=engine, progress=progress))
 
 
 def stability_margins(cfg: CarbodyAloneConfig, design: MetroDesign, variant: str, *, plants: Sequence[str],
@@ -125,7 +142,9 @@ def stability_margins(cfg: CarbodyAloneConfig, design: MetroDesign, variant: str
     return metro_common.stability_margins(design, variant, plants=plants, sampled=sampled, cache=cache)
 
 
-def run(cfg: CarbodyAloneConfig, *, progress: bool = False) -> Result:
+def run(cfg: CarbodyAloneConfig, *, progress: bool = False, engine: str = "reference") -> Result:
+    """Run every configured pattern and variant on ``engine`` ("reference" or "native")."""
+    check_engine(engine)
     design = build_design(cfg)
     delay = bogie_delay_s(cfg, design)
     fs = cfg.output_rate_hz
@@ -137,7 +156,7 @@ def run(cfg: CarbodyAloneConfig, *, progress: bool = False) -> Result:
         forces = excitation(cfg, design, case, cache=cache)["point_forces"]
         variants = {}
         for variant in cfg.variants:
-            r = run_case(cfg, design, case, variant, cache=cache, progress=progress)
+            r = run_case(cfg, design, case, variant, cache=cache, progress=progress, engine=engine)
             series, m, vehicle, out = r.series, r.metrics, r.vehicle, r.arrays
             t = series.axis
             f = forces(t)

@@ -42,12 +42,14 @@ the sweeps, ``ride-psd`` and the benchmarks all go through it):
 
     cfg.control -> build_design -> MetroDesign
     MetroDesign + case -> case_vehicle (cached by the caller's BuildCache) -> run_case -> CaseRun
+    run_case = prepare_case (Simulation, inputs, controller, duration) -> run on the engine
+               ("reference" loop or "native" mj_step) -> finish_case (series, metrics)
     CaseRun.metrics: ISO 2631 Wk weighted and plain RMS per floor point, actuator peaks and RMS
 
 Public names: :class:`MetroControlConfig`, :class:`MetroDesign`, :class:`CaseRun`,
 :func:`design_modes`, :func:`build_design`, :func:`floor_points`, :func:`case_vehicle`,
 :func:`metro_controller`, :func:`metro_linear_loop`, :func:`plant_basis`, :func:`run_case`,
-:func:`case_simulation`, :func:`stability_margins`, :func:`check_run_timing`, :data:`METRO_CASES`,
+:func:`prepare_case`, :func:`finish_case`, :func:`case_simulation`, :func:`stability_margins`, :func:`check_run_timing`, :data:`METRO_CASES`,
 :data:`CASE_BODIES`.
 """
 
@@ -73,7 +75,6 @@ from railflex.flexbody.basis import align_mode_basis, modal_basis_map
 from railflex.flexbody.body import FlexibleBody
 from railflex.flexbody.library import load_body
 from railflex.mjcf.build import BuildOptions, FloorPoint, Vehicle, build_vehicle
-from railflex.mjcf.chunked import run_chunked
 from railflex.mjcf.parameters import VehicleParams, metro_params
 from railflex.mjcf.simulate import Simulation
 from railflex.passengers.occupancy import Occupancy, placements
@@ -81,13 +82,14 @@ from railflex.passengers.vehicle import build_occupied_vehicle
 from railflex.ride import with_output_feedback, with_runtime_controller
 from railflex.scenarios.checks import check_distinct, check_filters, check_output_rate, check_rate_multiple, check_settle
 from railflex.scenarios.config import param
-from railflex.scenarios.pipeline import BuildCache
+from railflex.scenarios.pipeline import BuildCache, PreparedCase, check_engine, run_prepared
 from railflex.scenarios.result import FLOOR_POINTS, Series
 from railflex.scenarios.synthesis_config import SynthesisConfig
 from railflex.scenarios.vehicle_series import actuator_series, case_metrics, vehicle_series
 
 __all__ = ["check_run_timing", "MetroControlConfig", "MetroDesign", "CaseRun", "design_modes", "build_design",
            "floor_points", "case_vehicle", "case_simulation", "metro_controller", "metro_linear_loop", "plant_basis", "run_case",
+           "prepare_case", "finish_case",
            "case_metrics", "stability_margins", "METRO_CASES", "CASE_BODIES", "DESIGN_BODY"]
 
 METRO_CASES = ("nominal", "stiff1", "stiff2", "lowered", "load50", "load100")
@@ -390,12 +392,51 @@ def case_simulation(design: MetroDesign, case: str, *, options: BuildOptions, bo
     return cache.get(("simulation", case, options, design.placement), build)
 
 
+def prepare_case(cfg, design: MetroDesign, case: str, variant: str, *, excitation: Mapping[str, Any],
+                 options: BuildOptions | None = None, desc: str = "", faults=(), body: FlexibleBody | None = None,
+                 cache: BuildCache | None = None) -> PreparedCase:
+    """One (case, variant) run of the metro vehicle, ready to run
+    (:class:`~railflex.scenarios.pipeline.PreparedCase`): the case's Simulation (cached in
+    ``cache``), its controller (with ``faults``), the inputs ``excitation``, ``cfg.duration``
+    and the recording of ``cfg.output_rate_hz``. Arguments as :func:`run_case`; the MJCF export
+    and the viewer build their native model from it (:meth:`PreparedCase.native`)."""
+    fs = cfg.output_rate_hz
+    steps = int(round(1.0 / (fs * cfg.timestep)))
+    record_every = max(1, steps // 2)
+    options = options or BuildOptions(timestep=cfg.timestep)
+    vehicle, sim = case_simulation(design, case, options=options, body=body, cache=cache)
+    inputs = dict(excitation)
+    inputs["controller"] = metro_controller(design, cfg.control, variant, vehicle, faults=faults)
+    return PreparedCase(case=case, variant=variant, simulation=sim, inputs=inputs, duration=float(cfg.duration),
+                        record_every=record_every, decimate=steps // record_every, desc=desc,
+                        active=_is_active(variant, faults))
+
+
+def finish_case(cfg, prep: PreparedCase, out: dict, *,
+                element_filter: Callable[[str], bool] | None = None) -> CaseRun:
+    """The :class:`CaseRun` (series, metrics) of the run arrays ``out`` of ``prep``
+    (:func:`railflex.scenarios.pipeline.run_prepared`)."""
+    fs = cfg.output_rate_hz
+    vehicle = prep.vehicle
+    q_static = vehicle.qpos0[vehicle.mode_qadr]
+    keep = element_filter or (lambda n: n.startswith("air_spring") and n.endswith(".fz"))
+    elements = [n for n in vehicle.output_names if keep(n)]
+    series = vehicle_series(vehicle, out, points=FLOOR_POINTS, fs=fs, track=prep.inputs.get("track_input"),
+                            element_outputs=elements, modal_reference=q_static)
+    metrics = case_metrics(vehicle, out, series, points=FLOOR_POINTS, settle_index=int(round(cfg.settle * fs)),
+                           active=prep.active)
+    series = actuator_series(series, vehicle, active=prep.active)
+    return CaseRun(case=prep.case, variant=prep.variant, series=series, metrics=metrics, vehicle=vehicle,
+                   arrays=dict(out))
+
+
 def run_case(cfg, design: MetroDesign, case: str, variant: str, *, excitation: Mapping[str, Any],
              options: BuildOptions | None = None, progress: bool = False, desc: str = "", faults=(),
              element_filter: Callable[[str], bool] | None = None, body: FlexibleBody | None = None,
-             cache: BuildCache | None = None) -> CaseRun:
+             cache: BuildCache | None = None, engine: str = "reference") -> CaseRun:
     """One (case, variant) run of the metro vehicle (the only one: scenarios, tuning and
-    benchmarks call this).
+    benchmarks call this): :func:`prepare_case`, run on ``engine``
+    (:func:`railflex.scenarios.pipeline.run_prepared`: "reference" or "native"), :func:`finish_case`.
 
     cfg : the scenario configuration (``duration``, ``settle``, ``timestep``,
         ``output_rate_hz``, ``control``).
@@ -405,26 +446,11 @@ def run_case(cfg, design: MetroDesign, case: str, variant: str, *, excitation: M
     cache : keeps built vehicles and their Simulation across calls (by case, options,
         placement); a new run only resets the MuJoCo data.
     """
-    fs = cfg.output_rate_hz
-    steps = int(round(1.0 / (fs * cfg.timestep)))
-    record_every = max(1, steps // 2)
-    options = options or BuildOptions(timestep=cfg.timestep)
-
-    vehicle, sim = case_simulation(design, case, options=options, body=body, cache=cache)
-    kwargs = dict(excitation)
-    kwargs["controller"] = metro_controller(design, cfg.control, variant, vehicle, faults=faults)
-    out = run_chunked(sim, cfg.duration, progress=progress, desc=desc, record_every=record_every,
-                      decimate=steps // record_every, **kwargs)
-    q_static = vehicle.qpos0[vehicle.mode_qadr]
-    keep = element_filter or (lambda n: n.startswith("air_spring") and n.endswith(".fz"))
-    elements = [n for n in vehicle.output_names if keep(n)]
-    series = vehicle_series(vehicle, out, points=FLOOR_POINTS, fs=fs, track=excitation.get("track_input"),
-                            element_outputs=elements, modal_reference=q_static)
-    active = _is_active(variant, faults)
-    metrics = case_metrics(vehicle, out, series, points=FLOOR_POINTS, settle_index=int(round(cfg.settle * fs)),
-                           active=active)
-    series = actuator_series(series, vehicle, active=active)
-    return CaseRun(case=case, variant=variant, series=series, metrics=metrics, vehicle=vehicle, arrays=out)
+    check_engine(engine)
+    prep = prepare_case(cfg, design, case, variant, excitation=excitation, options=options, desc=desc, faults=faults,
+                        body=body, cache=cache)
+    out = run_prepared(prep, engine=engine, progress=progress)
+    return finish_case(cfg, prep, out, element_filter=element_filter)
 
 
 def stability_margins(design: MetroDesign, variant: str, *, plants: Sequence[str] = ("nominal", "stiff1", "stiff2",

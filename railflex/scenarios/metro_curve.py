@@ -33,7 +33,8 @@ raw ratio), the nine floor points, actuator peaks, and per case the variation
 the largest change of each air-spring force against the regular run,
 ``air_spring_force_change_vs_regular_n`` (the seed: about +-180 N under fault 1).
 
-Public names: :class:`MetroCurveConfig`, :func:`run`, :func:`twisting_signs`.
+Public names: :class:`MetroCurveConfig`, :func:`run` (engine "reference" or "native"), :func:`prepare_case`,
+:func:`twisting_signs`.
 """
 
 from __future__ import annotations
@@ -48,9 +49,9 @@ from railflex.constants import METRO_SPEED_M_S, TRACK_WAVELENGTH_MAX_M, TRACK_WA
 from railflex.control.runtime import harmonic_fault, step_fault
 from railflex.errors import ConfigError, DivergenceError, ModelError
 from railflex.mjcf.build import BuildOptions, build_vehicle
-from railflex.mjcf.chunked import run_chunked
 from railflex.mjcf.simulate import Simulation
 from railflex.scenarios.config import param
+from railflex.scenarios.pipeline import PreparedCase, check_engine, run_prepared
 from railflex.scenarios.metro_common import (
     MetroControlConfig,
     build_design,
@@ -66,7 +67,8 @@ from railflex.track.contact_geometry import WheelsetDimensions, build_contact_ta
 from railflex.track.profiles import s1002, uic60
 from railflex.track.rig import rolling_qvel
 
-__all__ = ["MetroCurveConfig", "run", "twisting_signs", "contact_element", "make_controller", "rolling_simulation"]
+__all__ = ["MetroCurveConfig", "run", "prepare_case", "twisting_signs", "contact_element", "make_controller",
+           "rolling_simulation"]
 
 Variant = Literal["uncontrolled", "observer"]
 Case = Literal["regular", "fault1", "fault2"]
@@ -179,24 +181,39 @@ def rolling_simulation(cfg, design):
     return sim.vehicle, sim, note
 
 
-def run(cfg: MetroCurveConfig, *, progress: bool = False) -> Result:
-    design = build_design(cfg.control)
-    params = design.vehicle_params
+def prepare_case(cfg: MetroCurveConfig, design, case: str, variant: str) -> PreparedCase:
+    """One (case, variant) run, ready to run (:class:`~railflex.scenarios.pipeline.PreparedCase`):
+    the rolling vehicle on the wheel-rail contact (:func:`rolling_simulation`, built afresh:
+    the contact's state lives in its element), the controller with the case's faults, the
+    duration and the recording; ``note`` is the settling note (or None)."""
     fs = cfg.output_rate_hz
     steps = int(round(1.0 / (fs * cfg.timestep)))
     record_every = max(1, steps // 2)
+    vehicle, sim, note = rolling_simulation(cfg, design)
+    ctl = make_controller(cfg, design, variant, case, vehicle)
+    return PreparedCase(case=case, variant=variant, simulation=sim, inputs={"controller": ctl},
+                        duration=float(cfg.duration), record_every=record_every, decimate=steps // record_every,
+                        desc=f"metro-curve {case}/{variant}", active=ctl is not None, note=note)
+
+
+def run(cfg: MetroCurveConfig, *, progress: bool = False, engine: str = "reference") -> Result:
+    """Run every configured case and variant on ``engine`` ("reference" or "native",
+    :func:`railflex.scenarios.pipeline.run_prepared`)."""
+    check_engine(engine)
+    design = build_design(cfg.control)
+    params = design.vehicle_params
+    fs = cfg.output_rate_hz
     start = int(round(cfg.settle * fs))
     runs, cases, timing, scene, settle_notes = [], {}, [], None, []
     for case in cfg.cases:
         variants, variation, load_sums = {}, {}, {}
         for variant in cfg.variants:
-            vehicle, sim, note = rolling_simulation(cfg, design)
+            prep = prepare_case(cfg, design, case, variant)
+            vehicle, note, ctl = prep.vehicle, prep.note, prep.inputs["controller"]
             if note and not settle_notes:
                 settle_notes.append(note)
-            ctl = make_controller(cfg, design, variant, case, vehicle)
             try:
-                out = run_chunked(sim, cfg.duration, progress=progress, desc=f"metro-curve {case}/{variant}",
-                                  record_every=record_every, decimate=steps // record_every, controller=ctl)
+                out = run_prepared(prep, engine=engine, progress=progress)
             except DivergenceError as exc:
                 raise _curve_divergence(cfg, exc) from None
             q_static = vehicle.qpos0[vehicle.mode_qadr]

@@ -75,7 +75,8 @@ no control gain), and the side points and the stack demand by the cross-level ch
 the anti-roll bars (see that module for the measured sensitivities).
 
 Pipeline (the functions ``railflex run``, the tuning evaluator, ``ride-psd`` and the
-benchmarks call): :func:`build_design`, :func:`excitation`, :func:`run_case`, :func:`linear_vehicle`, :func:`track_psd`, :func:`linear_case`,
+benchmarks call): :func:`build_design`, :func:`excitation`, :func:`run_case` (= :func:`prepare_case`, the run
+on an engine, :func:`finish_case`), :func:`linear_vehicle`, :func:`track_psd`, :func:`linear_case`,
 :func:`stability_margins`.
 
 Public names: :class:`MetroStraightConfig`, :class:`MetroTrackConfig`, :func:`run` and the
@@ -102,12 +103,13 @@ from railflex.scenarios.metro_common import (
     check_run_timing,
     metro_linear_loop,
 )
-from railflex.scenarios.pipeline import BuildCache
+from railflex.scenarios.pipeline import BuildCache, PreparedCase, check_engine, run_prepared
 from railflex.scenarios.result import FLOOR_POINTS, Result, Run, metrics_object
 from railflex.scenarios.signals import spectra_of
 from railflex.scenarios.vehicle_series import vehicle_scene
 
-__all__ = ["MetroStraightConfig", "MetroTrackConfig", "run", "build_design", "excitation", "run_case", "linear_vehicle",
+__all__ = ["MetroStraightConfig", "MetroTrackConfig", "run", "build_design", "excitation", "run_case", "prepare_case",
+           "finish_case", "linear_vehicle",
            "track_psd", "linear_case", "stability_margins"]
 
 Variant = Literal["uncontrolled", "full_state", "observer"]
@@ -173,12 +175,27 @@ def excitation(cfg: MetroStraightConfig, design: MetroDesign, case: str, *, cach
     return {"track_input": track}
 
 
+def prepare_case(cfg: MetroStraightConfig, design: MetroDesign, case: str, variant: str, *,
+                 cache: BuildCache | None = None) -> PreparedCase:
+    """One (case, variant) run on the irregular straight track, ready to run
+    (:func:`railflex.scenarios.metro_common.prepare_case`)."""
+    return metro_common.prepare_case(cfg, design, case, variant, excitation=excitation(cfg, design, case, cache=cache),
+                                     options=BuildOptions(timestep=cfg.timestep),
+                                     desc=f"metro-straight {case}/{variant}", cache=cache)
+
+
+def finish_case(cfg: MetroStraightConfig, prep: PreparedCase, out) -> CaseRun:
+    """Series and metrics of the run arrays ``out`` of :func:`prepare_case`'s run."""
+    return metro_common.finish_case(cfg, prep, out)
+
+
 def run_case(cfg: MetroStraightConfig, design: MetroDesign, case: str, variant: str, *,
-             cache: BuildCache | None = None, progress: bool = False) -> CaseRun:
-    """One (case, variant) run on the irregular straight track."""
-    return metro_common.run_case(cfg, design, case, variant, excitation=excitation(cfg, design, case, cache=cache),
-                                 options=BuildOptions(timestep=cfg.timestep), progress=progress,
-                                 desc=f"metro-straight {case}/{variant}", cache=cache)
+             cache: BuildCache | None = None, progress: bool = False, engine: str = "reference") -> CaseRun:
+    """One (case, variant) run on the irregular straight track, on ``engine`` ("reference" or
+    "native", :func:`railflex.scenarios.pipeline.run_prepared`)."""
+    check_engine(engine)
+    prep = prepare_case(cfg, design, case, variant, cache=cache)
+    return finish_case(cfg, prep, run_prepared(prep, engine=engine, progress=progress))
 
 
 def linear_vehicle(cfg: MetroStraightConfig, design: MetroDesign, case: str, *, cache: BuildCache | None = None):
@@ -215,8 +232,10 @@ def stability_margins(cfg: MetroStraightConfig, design: MetroDesign, variant: st
     return metro_common.stability_margins(design, variant, plants=plants, sampled=sampled, cache=cache)
 
 
-def run(cfg: MetroStraightConfig, *, progress: bool = False) -> Result:
-    """Run every configured case and variant (controller designed once, on the nominal car)."""
+def run(cfg: MetroStraightConfig, *, progress: bool = False, engine: str = "reference") -> Result:
+    """Run every configured case and variant (controller designed once, on the nominal car) on
+    ``engine`` ("reference" or "native")."""
+    check_engine(engine)
     design = build_design(cfg)
     t = cfg.track
     fs = cfg.output_rate_hz
@@ -227,7 +246,7 @@ def run(cfg: MetroStraightConfig, *, progress: bool = False) -> Result:
     for case in cfg.cases:
         variants = {}
         for variant in cfg.variants:
-            r = run_case(cfg, design, case, variant, cache=cache, progress=progress)
+            r = run_case(cfg, design, case, variant, cache=cache, progress=progress, engine=engine)
             variants[variant] = r.metrics
             spectra = spectra_of(r.series, [f"floor/{p}/acc_z" for p in FLOOR_POINTS], fs, start=start, segment_s=4.0)
             runs.append(Run(case=case, variant=variant, series=r.series, spectra=spectra))

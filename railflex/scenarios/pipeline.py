@@ -6,18 +6,33 @@ public functions (``build_design``, ``run_case``, ``case_metrics``; the metro sc
 evaluator, a benchmark) passes a :class:`BuildCache` so that built vehicles, their compiled
 MuJoCo models and linear models are reused; a one-off run passes none.
 
-Public names: :class:`BuildCache`.
+A run is prepared (``prepare_case``: the Simulation, its inputs, the controller, the duration
+and recording; :class:`PreparedCase`) apart from running it (:func:`run_prepared`), so the
+engine is the caller's choice: ``"reference"`` (the Simulation's compiled run loop, the default)
+or ``"native"`` (the same vehicle stepped by plain ``mj_step`` with railflex's forces inside it,
+:mod:`railflex.mjcf.native_run`; the same results to round-off, tests/test_native_run.py), and
+the MJCF export or a viewer can build their native model from the same preparation.
+
+Public names: :class:`BuildCache`, :class:`PreparedCase`, :func:`run_prepared`,
+:func:`run_prepared_threads`, :func:`check_engine`, :data:`ENGINES`.
 """
 
 from __future__ import annotations
 
+import functools
 from collections import OrderedDict
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from railflex.errors import InputError
+from railflex.errors import ConfigError, InputError
+from railflex.mjcf.chunked import run_chunked
+from railflex.mjcf.native_run import NativeRun, native_run, run_threads
 
-__all__ = ["BuildCache"]
+__all__ = ["BuildCache", "PreparedCase", "run_prepared", "run_prepared_threads", "check_engine", "ENGINES"]
+
+#: run engines: the Simulation's compiled loop, or plain mj_step on the native model
+ENGINES = ("reference", "native")
 
 T = TypeVar("T")
 
@@ -57,3 +72,72 @@ class BuildCache:
 
     def clear(self) -> None:
         self._items.clear()
+
+
+def check_engine(engine: str) -> str:
+    """``engine`` if it is one of :data:`ENGINES`, else a ConfigError naming it."""
+    if engine not in ENGINES:
+        raise ConfigError(f"engine: expected one of {list(ENGINES)}, got {engine!r}")
+    return engine
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedCase:
+    """One (case, variant) run of a scenario, ready to run (a pipeline's ``prepare_case``).
+
+    simulation : the :class:`~railflex.mjcf.simulate.Simulation` (its settled vehicle and force
+        elements; may be shared through a BuildCache with other cases).
+    inputs : the run's inputs, ``Simulation.run`` keywords: ``controller`` (or None) and
+        ``track_input`` or ``point_forces``.
+    duration : s. record_every, decimate : recording and decimation (:func:`run_chunked`).
+    desc : progress-bar text. active : a controller or fault drives the stacks.
+    note : a remark on how the vehicle was built (or None).
+    """
+
+    case: str
+    variant: str
+    simulation: Any
+    inputs: Mapping[str, Any]
+    duration: float
+    record_every: int = 1
+    decimate: int = 1
+    desc: str = ""
+    active: bool = False
+    note: str | None = None
+
+    @property
+    def vehicle(self):
+        return self.simulation.vehicle
+
+    def native(self, *, private: bool = False) -> NativeRun:
+        """The :class:`~railflex.mjcf.native_run.NativeRun` of this run (a native model of the
+        simulation's vehicle with these inputs, tabulated over ``duration``); ``private``: on
+        copies of the force elements, so that runs sharing the simulation can go at once."""
+        return native_run(self.simulation, self.duration, private=private, **dict(self.inputs))
+
+
+def run_prepared(prep: PreparedCase, *, engine: str = "reference", progress: bool = False,
+                 private: bool = False, runner: NativeRun | None = None) -> dict:
+    """Run ``prep`` on ``engine`` (:data:`ENGINES`): the merged run arrays of
+    :func:`railflex.mjcf.chunked.run_chunked` (identical keys for both engines). ``private``
+    (native only): the run's own copies of the force elements (:meth:`PreparedCase.native`).
+    ``runner``: a NativeRun of ``prep`` built beforehand (``prep.native(...)``; engine native):
+    concurrent runs build theirs in one thread, then run them on many."""
+    check_engine(engine)
+    if runner is not None and engine != "native":
+        raise InputError("runner: a NativeRun is for engine 'native'")
+    if runner is None:
+        runner = prep.simulation if engine == "reference" else prep.native(private=private)
+    return run_chunked(runner, prep.duration, progress=progress, desc=prep.desc, record_every=prep.record_every,
+                       decimate=prep.decimate, **dict(prep.inputs))
+
+
+def run_prepared_threads(preps: Sequence[PreparedCase], threads: int) -> list[dict]:
+    """The run arrays of every prepared run, on the native engine, ``threads`` at a time
+    (:func:`railflex.mjcf.native_run.run_threads`): each run on its own native model and copies
+    of the force elements (preparations may share a Simulation; each has its own controller);
+    the native models are built here, in the calling thread. Equal to the same native runs one by one
+    (tests/test_native_threads.py)."""
+    runners = [p.native(private=True) for p in preps]
+    return run_threads([functools.partial(run_prepared, p, engine="native", runner=r) for p, r in zip(preps, runners)],
+                       threads)

@@ -1,0 +1,157 @@
+"""Native engine (railflex.mjcf.native_run, plain ``mj_step`` with railflex's forces inside it)
+against today's reference loop (Simulation.run): every recorded array and every metric of the
+scenario pipelines equal to 1e-9 relative -- beam-vehicle, carbody-alone, metro-straight (also a
+passenger case: a compiled force element) and metro-curve (the wheel-rail contact), controlled
+and uncontrolled, short runs. Measured: arrays within 3e-11 (metro-curve series 3.4e-10) of
+their largest value, metrics within 2e-11 (metro-curve 1.1e-10)."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from railflex.errors import ConfigError, InputError
+from railflex.scenarios.config import apply_overrides
+from railflex.scenarios.pipeline import BuildCache
+from railflex.scenarios.runner import resolve_config
+
+RTOL = 1e-9
+SHORT = {"duration": "0.6", "settle": "0.1"}
+
+
+def array_differences(got: dict, want: dict) -> list[str]:
+    """Names of the run arrays (run_chunked output) of ``got`` that differ from ``want`` by more
+    than RTOL of the largest value of ``want``'s array."""
+    bad = []
+    assert set(got) == set(want)
+    for key, ref in want.items():
+        if key in ("wall_time", "compile_time"):
+            continue
+        if key in ("element_names", "floor_names"):
+            assert got[key] == ref, key
+            continue
+        pairs = ([(f"extra.{k}", got[key][k], v) for k, v in ref.items()] if key == "extra"
+                 else [(key, got[key], ref)])
+        for name, a, b in pairs:
+            a, b = np.asarray(a), np.asarray(b)
+            assert a.shape == b.shape, name
+            if b.size and np.abs(a - b).max() > RTOL * np.abs(b).max():
+                bad.append(f"{name}: {np.abs(a - b).max() / np.abs(b).max():.2e}")
+    return bad
+
+
+def metric_differences(got, want, where: str = "") -> list[str]:
+    if isinstance(want, dict):
+        assert set(got) == set(want), where
+        return [d for k in want for d in metric_differences(got[k], want[k], f"{where}.{k}")]
+    if isinstance(want, (list, tuple)):
+        assert len(got) == len(want), where
+        return [d for g, w in zip(got, want) for d in metric_differences(g, w, where)]
+    if isinstance(want, float):
+        return [] if math.isclose(got, want, rel_tol=RTOL, abs_tol=1e-300) else [f"{where}: {got!r} vs {want!r}"]
+    return [] if got == want else [f"{where}: {got!r} vs {want!r}"]
+
+
+@pytest.fixture(scope="module")
+def metro():
+    from railflex.scenarios import metro_common
+    from railflex.scenarios.metro_common import MetroControlConfig
+
+    return metro_common.build_design(MetroControlConfig()), BuildCache(8)
+
+
+@pytest.mark.parametrize("variant", ["uncontrolled", "observer"])
+def test_carbody_alone_native_equals_reference(metro, variant):
+    from railflex.scenarios import carbody_alone as ca
+
+    design, cache = metro
+    cfg = apply_overrides(resolve_config("carbody-alone"), SHORT)
+    ref = ca.run_case(cfg, design, "torsion", variant, cache=cache)
+    nat = ca.run_case(cfg, design, "torsion", variant, cache=cache, engine="native")
+    assert np.abs(ref.arrays["floor_acc"]).max() > 1e-3
+    if variant == "observer":
+        assert np.abs(ref.arrays["voltage"]).max() > 10.0
+    assert not array_differences(nat.arrays, ref.arrays)
+    assert not metric_differences(nat.metrics, ref.metrics)
+    assert mujoco.get_mjcb_passive() is None
+
+
+@pytest.mark.parametrize("case,variant", [("nominal", "uncontrolled"), ("nominal", "observer"),
+                                          ("load50", "full_state")])
+def test_metro_straight_native_equals_reference(metro, case, variant):
+    from railflex.scenarios import metro_straight as ms
+
+    design, cache = metro
+    cfg = apply_overrides(resolve_config("metro-straight"), SHORT)
+    ref = ms.run_case(cfg, design, case, variant, cache=cache)
+    nat = ms.run_case(cfg, design, case, variant, cache=cache, engine="native")
+    assert not array_differences(nat.arrays, ref.arrays)
+    assert not metric_differences(nat.metrics, ref.metrics)
+
+
+@pytest.mark.parametrize("variant", ["uncontrolled", "observer"])
+def test_beam_vehicle_native_equals_reference(variant):
+    from railflex.scenarios import beam_vehicle as bv
+
+    cfg = apply_overrides(resolve_config("beam-vehicle"), SHORT)
+    design = bv.build_design(cfg, "nominal")
+    inputs = bv.excitation(cfg, "nominal")
+    ref = bv.run_case(cfg, design, "nominal", variant, excitation=inputs)
+    nat = bv.run_case(cfg, design, "nominal", variant, excitation=inputs, engine="native")
+    assert not array_differences(nat[3], ref[3])
+    assert not metric_differences(nat[1], ref[1])
+
+
+def test_metro_curve_native_equals_reference():
+    # the free vehicle on the wheel-rail contact, uncontrolled and with observer
+    from railflex.scenarios import metro_curve as mc
+
+    cfg = apply_overrides(resolve_config("metro-curve"), {"duration": "0.5", "settle": "0.1", "cases": '["regular"]'})
+    ref = mc.run(cfg)
+    nat = mc.run(cfg, engine="native")
+    assert not metric_differences(nat.metrics, ref.metrics)
+    for r, n in zip(ref.runs, nat.runs):
+        assert (r.case, r.variant) == (n.case, n.variant)
+        assert set(r.series.channels) == set(n.series.channels)
+        np.testing.assert_array_equal(n.series.axis, r.series.axis)
+        for name, want in r.series.channels.items():
+            got = np.asarray(n.series[name])
+            want = np.asarray(want)
+            assert np.abs(got - want).max() <= RTOL * max(np.abs(want).max(), 1e-300), name
+
+
+def test_native_run_result_and_input_checks():
+    # NativeRun.run gives Simulation.run's Result (record_every 3), and refuses other inputs
+    from railflex.mjcf.native_run import native_run
+    from railflex.mjcf.simulate import Simulation
+    from railflex.scenarios import beam_vehicle as bv
+
+    cfg = apply_overrides(resolve_config("beam-vehicle"), SHORT)
+    design = bv.build_design(cfg, "nominal")
+    trk = bv.excitation(cfg, "nominal")["track_input"]
+    vehicle, _ = bv.case_vehicle(cfg, design, "observer")
+    sim = Simulation(vehicle)
+    ref = sim.run(0.4, track_input=trk, controller=bv.make_controller(cfg, design, "observer", vehicle),
+                  record_every=3)
+    ctl = bv.make_controller(cfg, design, "observer", vehicle)
+    nr = native_run(sim, 0.4, track_input=trk, controller=ctl)
+    res = nr.run(0.4, track_input=trk, controller=ctl, record_every=3)
+    assert res.steps == ref.steps and res.time.shape == ref.time.shape
+    np.testing.assert_array_equal(res.time, ref.time)
+    for name in ("qpos", "qvel", "floor_pos", "floor_vel", "floor_acc", "element_forces", "voltage",
+                 "actuator_force", "actuator_stroke", "sensors", "modal_q", "modal_qd"):
+        a, b = getattr(res, name), getattr(ref, name)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(b).max(), name
+    assert (res.element_names, res.floor_names, res.actuator_names) == (ref.element_names, ref.floor_names,
+                                                                        ref.actuator_names)
+    with pytest.raises(InputError, match="controller"):
+        nr.run(0.4, track_input=trk, controller=bv.make_controller(cfg, design, "observer", vehicle))
+    with pytest.raises(InputError, match="track_input"):
+        nr.run(0.4, controller=ctl)
+    with pytest.raises(InputError, match="actuator_forces"):
+        nr.run(0.4, track_input=trk, controller=ctl, actuator_forces=lambda t: np.zeros(4))
+    with pytest.raises(ConfigError, match="engine"):
+        bv.run_case(cfg, design, "nominal", "uncontrolled", excitation={"track_input": trk}, engine="fast")
