@@ -28,6 +28,7 @@ _COMMAND_MODULES: tuple[str, ...] = (
     "railflex.carbody.cli",
     "railflex.scenarios.metro_ride",
     "railflex.scenarios.control_study",
+    "railflex.scenarios.native_cli",
 )
 
 

@@ -15,11 +15,16 @@
   [--communication-step S] [--speed M/S] [--level L] [--seed N] [--duration S]``: a vehicle
   (beam-vehicle, carbody-alone, metro-vehicle) as an FMI 2.0 co-simulation FMU
   (:mod:`railflex.fmi.export`).
+- ``railflex export SCENARIO --format mjcf --out DIR [--case C] [--variant V] [--duration S]
+  [--set K=V] [--config F]``: a scenario's run as MJCF plus the railflex engine plugin library and
+  its data, loadable by any MuJoCo host without railflex (:mod:`railflex.mjcf.plugin_export`,
+  :mod:`railflex.scenarios.native_cli`).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 
 from railflex.errors import InputError, ModelError
 
@@ -46,8 +51,8 @@ def register(subparsers) -> None:
     e = subparsers.add_parser("export", help="export a body (SIMPACK SID, MBDyn .fem) or an FE model (.inp)",
                               description=cmd_export.__doc__)
     e.add_argument("source", metavar="BODY_OR_MODEL", help="built-in body name, body .npz, .inp deck or module:function")
-    e.add_argument("--format", required=True, choices=("inp", "sid", "fem", "fmu"))
-    e.add_argument("--out", required=True, metavar="FILE")
+    e.add_argument("--format", required=True, choices=("inp", "sid", "fem", "fmu", "mjcf"))
+    e.add_argument("--out", required=True, metavar="FILE", help="output file (--format mjcf: a folder)")
     e.add_argument("--modes", type=int, default=20, help="eigenfrequencies requested in the .inp *FREQUENCY step")
     e.add_argument("--dialect", choices=("abaqus", "calculix"), default="abaqus", help=".inp dialect (default abaqus)")
     fmu = e.add_argument_group("--format fmu (VEHICLE: beam-vehicle, carbody-alone, metro-vehicle)")
@@ -60,7 +65,11 @@ def register(subparsers) -> None:
     fmu.add_argument("--level", default=None, help="track level (erri-b176: low|high; default: the scenario's)")
     fmu.add_argument("--seed", type=int, default=1)
     fmu.add_argument("--duration", type=float, default=None, metavar="S",
-                     help="length of the synthesised track/forcing (default: the scenario's)")
+                     help="length of the synthesised track/forcing (--format mjcf: of the run; default: the "
+                     "scenario's)")
+    mj = e.add_argument_group("--format mjcf (SCENARIO: beam-vehicle, carbody-alone, metro-straight, metro-curve; "
+                              "also uses --case and --duration)")
+    importlib.import_module(_MJCF_EXPORT_MODULE).add_case_arguments(mj, with_case=False, with_duration=False)
     e.set_defaults(func=cmd_export)
 
 
@@ -132,6 +141,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     """Export a flexible body or an FE model to another tool's format."""
     if args.format == "fmu":
         return _export_fmu(args)
+    if args.format == "mjcf":
+        return importlib.import_module(_MJCF_EXPORT_MODULE).export_mjcf_command(args)
     from railflex.exchange.load import load_body_or_model
     from railflex.flexbody.body import FlexibleBody
     from railflex.flexbody.library import FE_MODELS, build_fe_model
@@ -167,10 +178,9 @@ def cmd_export(args: argparse.Namespace) -> int:
 # ``--format fmu`` is implemented by railflex.fmi (above the scenarios, whose vehicles it
 # exports); like the command families of railflex.cli it is bound by module name when used.
 _FMU_EXPORT_MODULE = "railflex.fmi.export_command"
+_MJCF_EXPORT_MODULE = "railflex.scenarios.native_cli"  # a scenario's run as MJCF + engine plugin
 
 
 def _export_fmu(args: argparse.Namespace) -> int:
     """``--format fmu``: a vehicle as an FMI 2.0 co-simulation FMU (:mod:`railflex.fmi.export_command`)."""
-    import importlib
-
     return importlib.import_module(_FMU_EXPORT_MODULE).export_fmu(args)

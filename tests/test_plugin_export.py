@@ -1,0 +1,192 @@
+"""MJCF export with the railflex engine plugin (railflex.mjcf.plugin_export): the exported model,
+loaded in a fresh Python process that imports only mujoco and numpy, steps with railflex's
+dynamics -- same trajectory and floor accelerations as ``Simulation.run`` (the reference
+loop) -- per mjData (a 2-thread ``mujoco.rollout`` batch equals the single run; a reset run
+repeats it)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from railflex.errors import ModelError
+from railflex.mjcf import plugin_export
+from railflex.mjcf.native import native_model, native_simulation
+from railflex.mjcf.simulate import Simulation
+
+_CHILD = r'''
+import json, sys
+import numpy as np
+import mujoco
+from mujoco import rollout
+
+lib, xml, n, out = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+mujoco.mj_loadPluginLibrary(lib)
+m = mujoco.MjModel.from_xml_path(xml)
+d = mujoco.MjData(m)
+
+
+def run():
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    qp = np.zeros((n, m.nq))
+    acc = np.zeros((n, m.nsensordata))
+    for k in range(n):
+        qp[k] = d.qpos
+        mujoco.mj_step(m, d)
+        acc[k] = d.sensordata
+    return qp, acc
+
+
+qp, acc = run()
+qp2, acc2 = run()  # mj_resetData restores the plugin's initial states
+full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+mujoco.mj_resetDataKeyframe(m, d, 0)
+s0 = np.zeros(mujoco.mj_stateSize(m, full))
+mujoco.mj_getState(m, d, s0, full)
+datas = [mujoco.MjData(m) for _ in range(2)]
+with rollout.Rollout(nthread=2) as pool:
+    state, sens = pool.rollout([m] * 3, datas, np.tile(s0, (3, 1)), nstep=n)
+np.savez(out, qpos=qp, acc=acc, qpos2=qp2, acc2=acc2, batch_state=state, batch_sens=sens)
+print(json.dumps({"modules": sorted(k for k in sys.modules if k.split(".")[0] in ("railflex", "numba"))}))
+'''
+
+
+def fresh_process_run(ex, n, tmp_path):
+    """Run the export in a new interpreter that imports only mujoco and numpy."""
+    out = tmp_path / "child.npz"
+    res = subprocess.run([sys.executable, "-c", _CHILD, str(ex.library), str(ex.xml), str(n), str(out)],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert json.loads(res.stdout.strip().splitlines()[-1])["modules"] == []  # no railflex, no numba
+    return dict(np.load(out))
+
+
+def rel(a, b):
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+def check_against_reference(child, ref, nm):
+    fa = ref.floor_acc.reshape(ref.floor_acc.shape[0], -1)
+    assert np.abs(fa).max() > 0.05  # the floor really moves
+    assert rel(child["qpos"], ref.qpos) < 1e-12
+    assert rel(child["acc"], fa) < 1e-9
+    # the same run again after mj_resetDataKeyframe, and per mjData in a threaded batch
+    np.testing.assert_array_equal(child["qpos2"], child["qpos"])
+    np.testing.assert_array_equal(child["acc2"], child["acc"])
+    nq = nm.model.nq
+    for b in range(3):
+        np.testing.assert_array_equal(child["batch_state"][b, :, 1:1 + nq], np.vstack([child["qpos"][1:],
+                                      child["batch_state"][b, -1:, 1:1 + nq]]))
+        np.testing.assert_array_equal(child["batch_sens"][b], child["acc"])
+
+
+@pytest.fixture(scope="module")
+def beam():
+    from railflex.mjcf.track_excitation import track_input
+    from railflex.scenarios.beam_vehicle import build_design, case_vehicle, make_controller
+    from railflex.scenarios.runner import resolve_config
+
+    cfg = resolve_config("beam-vehicle")
+    setup = build_design(cfg, "nominal")
+    v, _ = case_vehicle(cfg, setup, "observer")
+    trk, _ = track_input(spectrum=f"erri-b176-{cfg.track.level}", speed=cfg.track.speed, duration=2.0,
+                         seed=cfg.seed, channels=("vertical",))
+    return v, trk, (lambda: make_controller(cfg, setup, "observer", v))
+
+
+def test_exported_beam_vehicle_runs_in_a_fresh_process_like_railflex(beam, tmp_path):
+    v, trk, make = beam
+    T = 1.0
+    sim = Simulation(v)
+    ref = sim.run(T, controller=make(), track_input=trk)
+    nm = native_model(sim.vehicle, duration=T, track_input=trk, controller=make())
+    ex = plugin_export.export_mjcf(nm, tmp_path / "beam")
+    assert np.abs(ref.voltage).max() > 10.0  # closed loop
+    man = json.loads(ex.manifest.read_text())
+    assert man["plugin"] == ex.plugin_name and man["steps_tabulated"] == nm.n_steps
+    assert man["sensor"]["floor_points"] == list(ref.floor_names)
+    check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nm)
+
+
+def test_exported_metro_vehicle_on_the_wheel_rail_contact(tmp_path):
+    from railflex.scenarios.metro_common import build_design
+    from railflex.scenarios.metro_curve import make_controller, rolling_simulation
+    from railflex.scenarios.runner import resolve_config
+
+    cfg = resolve_config("metro-curve")
+    design = build_design(cfg.control)
+    vehicle, sim, _ = rolling_simulation(cfg, design)
+    T = 0.3
+    ref = sim.run(T, controller=make_controller(cfg, design, "observer", "regular", vehicle))
+    nm = native_simulation(sim, T, controller=make_controller(cfg, design, "observer", "regular", vehicle))
+    ex = plugin_export.export_mjcf(nm, tmp_path / "metro")
+    check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nm)
+
+
+def test_export_needs_a_compiler_and_says_so(beam, tmp_path, monkeypatch):
+    v, trk, _ = beam
+    nm = native_model(v, duration=0.01, track_input=trk)
+    monkeypatch.setenv("CC", "")
+    monkeypatch.setattr(plugin_export.shutil, "which", lambda name: None)
+    with pytest.raises(ModelError, match="C compiler"):
+        plugin_export.export_mjcf(nm, tmp_path / "x")
+
+
+def test_unrelocatable_address_is_refused():
+    arrays = {}
+    a = np.zeros(4)
+    ints = np.array([3, 1 << 40], np.int64)  # 2**40: looks like an address nobody owns
+    for x in (a, ints):
+        arrays[x.ctypes.data] = x
+    blob = plugin_export._Blob(arrays)
+    with pytest.raises(ModelError, match="looks like an address"):
+        plugin_export._relocations(blob, {}, {}, {})
+    ints[1] = a.ctypes.data + 8  # inside a known array: relocated to its offset
+    blob = plugin_export._Blob(arrays)
+    plugin_export._relocations(blob, {}, {}, {})
+    assert blob.relocs == [(blob.offset[ints.ctypes.data] + 8, 0, blob.offset[a.ctypes.data] + 8)]
+
+
+def test_cli_export_mjcf_of_a_scenario_matches_its_reference_run(tmp_path, capsys):
+    """``railflex export carbody-alone --format mjcf``: the fresh-process run gives the floor
+    accelerations of the reference loop ``railflex run`` uses, for the same prepared run."""
+    from railflex.cli import main
+    from railflex.scenarios.native_case import scenario_native
+
+    out = tmp_path / "cb"
+    assert main(["export", "carbody-alone", "--format", "mjcf", "--out", str(out), "--duration", "0.1",
+                 "--set", "seed=3"]) == 0
+    assert "vehicle.xml" in capsys.readouterr().out
+    nc = scenario_native("carbody-alone", overrides=["seed=3"], duration=0.1)
+    prep = nc.prepared
+    ref = prep.simulation.run(prep.duration, **dict(prep.inputs))
+    man = json.loads((out / "manifest.json").read_text())
+    ex = plugin_export.ExportedModel(directory=out, xml=out / man["model"], library=out / man["plugin_library"],
+                                     data=out / man["data"], manifest=out / "manifest.json", plugin_name=man["plugin"],
+                                     n_steps=man["steps_tabulated"], dt=man["timestep_s"],
+                                     floor_names=tuple(man["sensor"]["floor_points"]))
+    check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nc.native)
+
+
+def test_cli_view_without_a_display_writes_a_video_or_says_what_to_set(tmp_path, monkeypatch, capsys):
+    from railflex.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.chdir(tmp_path)
+    rc = main(["view", "beam-vehicle", "--duration", "0.1"])
+    err = capsys.readouterr().err
+    assert "no display" in err
+    if rc == 0:
+        assert (tmp_path / "beam-vehicle-nominal-observer.gif").stat().st_size > 0
+    else:  # no offscreen OpenGL in this process: the message says what to set
+        assert "MUJOCO_GL" in err
+
+
+def test_cli_names_the_scenarios_it_can_export(capsys):
+    from railflex.cli import main
+
+    assert main(["export", "metro-curve-not-a-scenario", "--format", "mjcf", "--out", "x"]) == 2
+    assert "carbody-alone" in capsys.readouterr().err
