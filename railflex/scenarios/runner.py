@@ -15,6 +15,7 @@ Public names: :func:`resolve_config`, :func:`run_scenario`, :func:`default_out_d
 
 from __future__ import annotations
 
+import inspect
 import os
 import time
 from collections.abc import Sequence
@@ -24,6 +25,7 @@ from pathlib import Path
 from railflex.errors import ConfigError, SimulationError
 from railflex.scenarios.config import apply_overrides, load_toml
 from railflex.scenarios.identity import run_identity
+from railflex.scenarios.pipeline import check_engine
 from railflex.scenarios.registry import get_entry
 from railflex.scenarios.result import Result
 
@@ -65,13 +67,17 @@ def run_scenario(
     recording: bool = True,
     figures: bool = True,
     progress: bool = False,
+    engine: str = "reference",
 ) -> tuple[Result, Path | None]:
     """Run scenario ``name`` and (when ``out_dir`` is given) write its results folder.
 
     ``cfg`` (a config dataclass) takes precedence over ``config_path``; overrides apply to
     either. Returns ``(result, folder or None)``; ``result.metrics["run"]`` is the run identity
-    (:func:`railflex.scenarios.identity.run_identity`).
+    (:func:`railflex.scenarios.identity.run_identity`). ``engine``: "reference" (the compiled
+    run loop) or "native" (plain ``mj_step`` with railflex's forces inside it,
+    :func:`railflex.scenarios.pipeline.run_prepared`; for scenarios whose ``run`` takes it).
     """
+    check_engine(engine)
     entry = get_entry(name)
     if cfg is None:
         cfg = resolve_config(name, config_path=config_path, overrides=overrides)
@@ -86,9 +92,14 @@ def run_scenario(
         # before the run: never lose a long run to a bad --out, never leave an old result in place
         start_results(out_dir)
     run = entry.run_function()
+    kwargs = {}
+    if engine != "reference":
+        if "engine" not in inspect.signature(run).parameters:
+            raise ConfigError(f"engine: scenario '{name}' runs on the reference loop only, got '{engine}'")
+        kwargs["engine"] = engine
     t0 = time.perf_counter()
     try:
-        result = run(cfg, progress=progress)
+        result = run(cfg, progress=progress, **kwargs)
         elapsed = time.perf_counter() - t0
         if not isinstance(result, Result):
             raise ConfigError(f"scenario '{name}': run() returned {type(result).__name__}, expected Result")

@@ -1,12 +1,13 @@
 """Commands ``railflex tune | sweep | bench | place`` (registered by ``railflex.cli``).
 
 - ``railflex tune SCENARIO --trials N [--storage URL] [--study NAME] [--out DIR]
-  [--set key=value ...] [--points p1,p2] [--seed S] [--json]``: Optuna study (SQLite
+  [--set key=value ...] [--points p1,p2] [--seed S] [--threads N] [--json]``: Optuna study (SQLite
   ``OUT/study.db`` by default; the same command again continues it), Pareto summary on
   stdout, ``OUT/pareto.json`` and ``OUT/pareto.png``.
 - ``railflex sweep SCENARIO --grid key=v1,v2 [--grid ...] [--set key=value ...] [--out DIR]
-  [--workers N | --address tcp://host:port] [--retry-failed] [--json]``: grid sweep with
-  per-run folders; rerun to resume. Exit code 1 when a run failed (all runs are still done).
+  [--workers N | --address tcp://host:port] [--threads N] [--retry-failed] [--json]``: grid sweep with
+  per-run folders; rerun to resume. ``--threads N`` (tune, sweep): N native runs at once on
+  threads (the cases of a trial; the points of a worker). Exit code 1 when a run failed (all runs are still done).
 - ``railflex bench [--json] [--quick] [--no-exudyn]``: benchmarks (see :mod:`.bench`).
 - ``railflex place [--count N] [--duration S] [--json]``: Gramian-based stack placement on
   the metro car body, verified by closed-loop ``carbody-alone`` runs.
@@ -41,6 +42,10 @@ def register(subparsers) -> None:
     p.add_argument("--linear", action="store_true",
                    help="metro-straight: evaluate trials on the linearised vehicle in the frequency domain "
                         "(~0.1 s each, exact where the stacks do not saturate; the study keeps this fidelity)")
+    p.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="run the cases of each trial at once on N threads on the native engine (plain mj_step "
+                        "with railflex's forces inside it; same metrics as the reference loop to ~1e-10); "
+                        "default 1: one by one on the reference loop")
     p.add_argument("--json", action="store_true", help="print the summary JSON only")
     p.set_defaults(func=_cmd_tune)
 
@@ -57,6 +62,11 @@ def register(subparsers) -> None:
     p.add_argument("--address", metavar="URL", help="Dask distributed scheduler (tcp://host:port) instead of the pool")
     p.add_argument("--retry-failed", action="store_true", help="run points that failed before again")
     p.add_argument("--figures", action="store_true", help="write figures into every run folder")
+    p.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="run N points at once in each worker (or inline) on threads, on the native engine "
+                        "(plain mj_step with railflex's forces inside it; same metrics as the reference loop to "
+                        "~1e-10; scenarios with a native engine only, not with --figures); default 1: one point "
+                        "at a time on the reference loop")
     p.add_argument("--json", action="store_true", help="print the sweep summary JSON only")
     p.set_defaults(func=_cmd_sweep)
 
@@ -88,7 +98,7 @@ def _cmd_tune(args) -> int:
     from railflex.tuning.tune import tune
 
     points = [p.strip() for p in args.points.split(",")] if args.points else None
-    evaluator = Evaluator(args.scenario, points=points)
+    evaluator = Evaluator(args.scenario, points=points, threads=args.threads)
     out = args.out or f"results/tune-{args.scenario}"
     _, summary = tune(args.scenario, trials=args.trials, storage=args.storage, study_name=args.study, out_dir=out,
                       overrides=_overrides_dict(args.overrides), seed=args.seed, evaluator=evaluator,
@@ -119,7 +129,7 @@ def _cmd_sweep(args) -> int:
     out = args.out or f"results/sweep-{args.scenario}"
     summary = run_sweep(args.scenario, grid, out_dir=out, overrides=args.overrides, workers=args.workers,
                         address=args.address, progress=not args.json, retry_failed=args.retry_failed,
-                        figures=args.figures)
+                        figures=args.figures, threads=args.threads)
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
     else:

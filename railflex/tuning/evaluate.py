@@ -18,9 +18,10 @@ It keeps what is expensive and does not change between calls:
 Each call runs every configured case of the scenario with the evaluator's ``variant``
 (the scenario's own ``variants`` field is not used). Nothing is written or recorded unless
 asked (``record=True`` returns the merged run arrays). No global state: the caches live in the
-evaluator (module-level :func:`evaluate` takes one, or builds a throw-away one). The MuJoCo
-run sets no callbacks (the mjcf kernel calls ``mj_step`` from numba), so nothing is left set
-after a call.
+evaluator (module-level :func:`evaluate` takes one, or builds a throw-away one). The reference
+run sets no callbacks (the mjcf kernel calls ``mj_step`` from numba); the native engine
+(``threads`` > 1 or ``engine="native"``) installs railflex's passive callback for its runs and
+restores the previous one after them, so nothing is left set after a call.
 
 Parameters (``params`` mapping): any configuration key of the scenario, dotted
 (``"control.rate_hz"``, ``"duration"``, ``"seed"``, ``"control.mode_damping"``), value as a
@@ -51,7 +52,7 @@ import numpy as np
 from railflex.actuators.piezo import actuator_limits
 from railflex.errors import ConfigError
 from railflex.scenarios.config import apply_overrides
-from railflex.scenarios.pipeline import BuildCache
+from railflex.scenarios.pipeline import BuildCache, check_engine, run_prepared_threads
 from railflex.scenarios.registry import get_entry, tunable_names
 from railflex.scenarios.result import FLOOR_POINTS
 from railflex.scenarios.runner import resolve_config
@@ -126,11 +127,18 @@ class Evaluator:
     max_designs : controller designs kept (least recently used dropped): a tuning loop makes
         a new design per trial, so the cache must not grow with the number of calls.
     max_simulations : built vehicles, linear models and excitations kept (LRU).
+    threads : the cases of one evaluation run at once on this many threads, on the native
+        engine (:func:`railflex.scenarios.pipeline.run_prepared_threads`: plain ``mj_step`` with
+        railflex's forces inside it, the compiled loops without the GIL; the metrics equal the
+        reference loop's to ~1e-10 relative and equal the same native runs one by one exactly).
+        Default 1: one by one on ``engine``.
+    engine : "reference" (default with one thread: the Simulation's compiled loop) or "native";
+        more than one thread always runs native.
     """
 
     def __init__(self, scenario: str, base=None, *, variant: str = "observer", points: Sequence[str] | None = None,
                  point_weights: Sequence[float] | None = None, max_designs: int = 16,
-                 max_simulations: int = 8) -> None:
+                 max_simulations: int = 8, threads: int = 1, engine: str | None = None) -> None:
         entry = get_entry(scenario)
         if not entry.pipeline:
             raise ConfigError(f"scenario: expected a tunable scenario (one of {supported()}), got '{scenario}'")
@@ -150,6 +158,16 @@ class Evaluator:
         if w.shape != (len(self.points),) or np.any(w < 0) or w.sum() <= 0:
             raise ConfigError(f"point_weights: expected {len(self.points)} non-negative weights, got {point_weights}")
         self.point_weights = w / w.sum()
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ConfigError(f"threads: expected an integer >= 1, got {threads!r}")
+        self.threads = int(threads)
+        if engine is not None:
+            check_engine(engine)
+            if engine == "reference" and self.threads > 1:
+                raise ConfigError(f"engine: threads = {self.threads} run on the native engine, got 'reference'")
+        self.engine = engine or ("native" if self.threads > 1 else "reference")
+        if self.engine == "native" and not hasattr(self.pipeline, "prepare_case"):
+            raise ConfigError(f"engine: the pipeline of '{scenario}' has no prepare_case (no native engine)")
         self.designs = BuildCache(max_designs)  # LRU: every tuning trial is a new design
         self.builds = BuildCache(max_simulations + 8)  # vehicles, linear models, plants, excitations
         self.calls = 0
@@ -176,8 +194,15 @@ class Evaluator:
         cfg = self.config(params)
         design = self._design(cfg)
         per_case, runs, wall, sim_s = {}, {}, 0.0, 0.0
-        for case in cfg.cases:
-            r = self.pipeline.run_case(cfg, design, case, self.variant, cache=self.builds)
+        if self.engine == "native":  # prepared here, run on the threads, finished here
+            preps = [self.pipeline.prepare_case(cfg, design, case, self.variant, cache=self.builds)
+                     for case in cfg.cases]
+            outs = run_prepared_threads(preps, self.threads)
+            results = [self.pipeline.finish_case(cfg, p, o) for p, o in zip(preps, outs)]
+        else:
+            results = [self.pipeline.run_case(cfg, design, case, self.variant, cache=self.builds)
+                       for case in cfg.cases]
+        for case, r in zip(cfg.cases, results):
             m = dict(r.metrics)
             m["rtf"] = cfg.duration / max(r.arrays["wall_time"], 1e-12)
             per_case[case] = m

@@ -41,13 +41,20 @@ Ctrl-C or SIGTERM terminates its workers before it exits. A Dask address is chec
 (``tcp://host:port``, ``tls://``, ``ws://`` or a scheduler file) and connected to within
 :data:`DASK_CONNECT_TIMEOUT_S` before any folder is made.
 
+Threads (``threads`` / ``--threads N``): each worker (or the inline loop) runs batches of N
+points at once on threads, every point's runs on the native engine (plain ``mj_step`` with
+railflex's forces inside it, :mod:`railflex.mjcf.native_run`; the compiled loops release the
+GIL), :func:`run_points`; the metrics equal the reference loop's to ~1e-10 relative.
+
 Public names: :func:`parse_grid`, :func:`grid_points`, :func:`run_id`, :func:`run_sweep`,
-:func:`run_point`, :func:`load_sweep`.
+:func:`run_point`, :func:`run_points`, :func:`load_sweep`.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import inspect
 import itertools
 import json
 import os
@@ -61,11 +68,13 @@ from pathlib import Path
 
 from railflex.carbody._blas import blas_threads
 from railflex.errors import ConfigError
+from railflex.mjcf.native_run import run_threads
 from railflex.scenarios.identity import config_differences, config_hash, flat_config, run_identity
 from railflex.scenarios.registry import get_entry
 from railflex.scenarios.runner import resolve_config, run_scenario
 
-__all__ = ["parse_grid", "grid_points", "run_id", "run_sweep", "run_point", "load_sweep", "DASK_CONNECT_TIMEOUT_S"]
+__all__ = ["parse_grid", "grid_points", "run_id", "run_sweep", "run_point", "run_points", "load_sweep",
+           "DASK_CONNECT_TIMEOUT_S"]
 
 DASK_CONNECT_TIMEOUT_S = 5.0  # s: an unreachable scheduler is an error after this long
 _WATCHDOG_PERIOD_S = 0.5
@@ -117,17 +126,20 @@ def _write_json(path: Path, obj) -> None:
 
 
 def run_point(scenario: str, overrides: Sequence[str], folder: str, figures: bool = False,
-              expected_hash: str | None = None) -> dict:
+              expected_hash: str | None = None, engine: str = "reference") -> dict:
     """Run one point into ``folder`` and write its ``status.json``; returns the status dict.
 
     ``expected_hash``: the configuration hash the caller resolved for this point; a worker
     that resolves another configuration fails the point (ConfigError) instead of running it.
+    ``engine``: "reference" or "native" (:func:`railflex.scenarios.runner.run_scenario`).
     Every exception is caught and recorded (this is the function the pool or Dask workers
     execute)."""
     folder_p = Path(folder)
     folder_p.mkdir(parents=True, exist_ok=True)
     t0, c0 = time.perf_counter(), time.process_time()
     status = {"scenario": scenario, "overrides": list(overrides), "host": socket.gethostname(), "pid": os.getpid()}
+    if engine != "reference":
+        status["engine"] = engine
     try:
         cfg = resolve_config(scenario, overrides=list(overrides))
         status.update(run_identity(scenario, cfg), config=flat_config(cfg))
@@ -135,7 +147,8 @@ def run_point(scenario: str, overrides: Sequence[str], folder: str, figures: boo
             raise ConfigError(f"worker on {status['host']}: resolved configuration {status['config_hash']}, the sweep "
                               f"asked for {expected_hash} (another railflex version or shipped default?)")
         with blas_threads(1):
-            result, _ = run_scenario(scenario, cfg, out_dir=folder_p / "result", recording=False, figures=figures)
+            result, _ = run_scenario(scenario, cfg, out_dir=folder_p / "result", recording=False, figures=figures,
+                                     engine=engine)
         status.update(status="ok", metrics=result.metrics)
     except Exception as exc:  # recorded, never dropped
         status.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
@@ -145,6 +158,14 @@ def run_point(scenario: str, overrides: Sequence[str], folder: str, figures: boo
     status["cpu_s"] = round(time.process_time() - c0, 3)
     _write_json(folder_p / "status.json", status)
     return status
+
+
+def run_points(scenario: str, points: Sequence[tuple], figures: bool = False, threads: int = 1) -> list[dict]:
+    """Run a batch of points ``(overrides, folder, expected_hash)`` at once on ``threads``
+    threads, each on the native engine (:func:`run_point`; the compiled loops release the GIL);
+    returns their status dicts in order. What the pool or Dask workers execute with ``--threads``."""
+    return run_threads([functools.partial(run_point, scenario, ov, folder, figures, h, "native")
+                        for ov, folder, h in points], max(1, int(threads)))
 
 
 def load_sweep(out_dir: str | os.PathLike) -> dict:
@@ -173,6 +194,7 @@ def run_sweep(
     progress: bool = False,
     retry_failed: bool = False,
     figures: bool = False,
+    threads: int = 1,
 ) -> dict:
     """Run the sweep (see the module docstring); returns the ``sweep.json`` content.
 
@@ -185,18 +207,29 @@ def run_sweep(
     workers : local processes (default: ``os.cpu_count()``), 0 = in this process.
     address : Dask scheduler address; when given, ``workers`` is ignored.
     retry_failed : run points whose earlier run failed again.
+    threads : points run at once in each worker (or inline), on threads and the native engine
+        (:func:`run_points`; scenarios whose run has an engine); 1 (default): one at a time on
+        the reference loop. Not with ``figures`` (matplotlib is not thread-safe).
     """
-    get_entry(scenario)  # ConfigError for an unknown name, before anything starts
+    entry = get_entry(scenario)  # ConfigError for an unknown name, before anything starts
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ConfigError(f"threads: expected an integer >= 1, got {threads!r}")
+    if threads > 1:
+        if figures:
+            raise ConfigError("threads: not with figures (matplotlib is not thread-safe); use --workers")
+        if "engine" not in inspect.signature(entry.run_function()).parameters:
+            raise ConfigError(f"threads: scenario '{scenario}' has no native engine (threads run native runs)")
     client = _dask_client(address) if address else None  # an unreachable scheduler: no folder made
     try:
         return _sweep(scenario, grid, out_dir=out_dir, overrides=overrides, workers=workers, address=address,
-                      client=client, progress=progress, retry_failed=retry_failed, figures=figures)
+                      client=client, progress=progress, retry_failed=retry_failed, figures=figures, threads=threads)
     finally:
         if client is not None:
             client.close()
 
 
-def _sweep(scenario, grid, *, out_dir, overrides, workers, address, client, progress, retry_failed, figures) -> dict:
+def _sweep(scenario, grid, *, out_dir, overrides, workers, address, client, progress, retry_failed, figures,
+           threads=1) -> dict:
     out = Path(out_dir).resolve()
     rows, duplicates, by_hash = [], [], {}
     for i, p in enumerate(grid_points(grid)):
@@ -231,6 +264,8 @@ def _sweep(scenario, grid, *, out_dir, overrides, workers, address, client, prog
     engine = f"dask:{address}" if address else ("inline" if workers == 0 else f"pool:{workers or os.cpu_count()}")
     meta = {"scenario": scenario, "grid": {k: list(v) for k, v in grid.items()}, "overrides": list(overrides),
             "engine": engine, "points": rows, "duplicates": duplicates}
+    if threads > 1:
+        meta["threads"] = threads
 
     def finish(row, status):
         row["status"] = status.get("status", "failed")
@@ -251,14 +286,18 @@ def _sweep(scenario, grid, *, out_dir, overrides, workers, address, client, prog
         if not todo:
             pass
         elif client is not None:
-            _run_dask(scenario, todo, client, figures, finish, bar)
+            _run_dask(scenario, todo, client, figures, finish, bar, threads)
         elif workers == 0:
-            for row in todo:
-                finish(row, run_point(scenario, row["overrides"], row["folder"], figures, row["config_hash"]))
-                if bar is not None:
-                    bar.update(1)
+            for batch in _batches(todo, threads):
+                statuses = (run_points(scenario, _point_args(batch), figures, threads) if threads > 1 else
+                            [run_point(scenario, batch[0]["overrides"], batch[0]["folder"], figures,
+                                       batch[0]["config_hash"])])
+                for row, status in zip(batch, statuses):
+                    finish(row, status)
+                    if bar is not None:
+                        bar.update(1)
         else:
-            _run_pool(scenario, todo, workers or os.cpu_count() or 1, figures, finish, bar)
+            _run_pool(scenario, todo, workers or os.cpu_count() or 1, figures, finish, bar, threads)
     finally:
         if bar is not None:
             bar.close()
@@ -322,7 +361,38 @@ def _watch_parent(parent_pid: int) -> None:
         time.sleep(_WATCHDOG_PERIOD_S)
 
 
-def _run_pool(scenario, todo, workers, figures, finish, bar) -> None:
+def _batches(todo: list, threads: int) -> list[list]:
+    """The points in batches of ``threads`` (one batch runs on one worker's threads)."""
+    n = max(1, int(threads))
+    return [todo[i:i + n] for i in range(0, len(todo), n)]
+
+
+def _point_args(batch) -> list[tuple]:
+    return [(row["overrides"], row["folder"], row["config_hash"]) for row in batch]
+
+
+def _submit_batch(submit, scenario, batch, figures, threads):
+    """``submit(...)`` of one batch: :func:`run_points` on its threads, or :func:`run_point`
+    for a one-thread batch (the default, unchanged path)."""
+    if threads > 1:
+        return submit(run_points, scenario, _point_args(batch), figures, threads)
+    row = batch[0]
+    return submit(run_point, scenario, row["overrides"], row["folder"], figures, row["config_hash"])
+
+
+def _finish_batch(fut, batch, finish, bar) -> None:
+    try:
+        result = fut.result()
+        statuses = result if isinstance(result, list) else [result]
+    except Exception as exc:  # the worker process died or the task was lost
+        statuses = [_crash_status(row, exc) for row in batch]
+    for row, status in zip(batch, statuses):
+        finish(row, status)
+        if bar is not None:
+            bar.update(1)
+
+
+def _run_pool(scenario, todo, workers, figures, finish, bar, threads=1) -> None:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -330,17 +400,10 @@ def _run_pool(scenario, todo, workers, figures, finish, bar) -> None:
     pool = ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx, initializer=_one_thread_per_worker,
                                initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(run_point, scenario, row["overrides"], row["folder"], figures, row["config_hash"]): row
-                   for row in todo}
+        futures = {_submit_batch(pool.submit, scenario, batch, figures, threads): batch
+                   for batch in _batches(todo, threads)}
         for fut in as_completed(futures):
-            row = futures[fut]
-            try:
-                status = fut.result()
-            except Exception as exc:  # the worker process died
-                status = _crash_status(row, exc)
-            finish(row, status)
-            if bar is not None:
-                bar.update(1)
+            _finish_batch(fut, futures[fut], finish, bar)
     except BaseException:  # Ctrl-C, SIGTERM (railflex.cli), an error here: stop the workers, then go on
         _terminate_pool(pool)
         raise
@@ -398,24 +461,18 @@ def _dask_client(address: str):
         log.setLevel(level)
 
 
-def _run_dask(scenario, todo, client, figures, finish, bar) -> None:
+def _run_dask(scenario, todo, client, figures, finish, bar, threads=1) -> None:
     from distributed import as_completed
 
     futures = {}
-    for row in todo:
-        fut = client.submit(run_point, scenario, row["overrides"], row["folder"], figures, row["config_hash"],
-                            pure=False, key=f"railflex-{row['id']}-{time.time_ns()}")
-        futures[fut] = row
+    for batch in _batches(todo, threads):  # a batch of points per task (threads > 1: on the worker's threads)
+        def submit(fn, *args, batch=batch):
+            return client.submit(fn, *args, pure=False, key=f"railflex-{batch[0]['id']}-{time.time_ns()}")
+
+        futures[_submit_batch(submit, scenario, batch, figures, threads)] = batch
     try:
         for fut in as_completed(list(futures)):
-            row = futures[fut]
-            try:
-                status = fut.result()
-            except Exception as exc:  # the worker died or the task was lost
-                status = _crash_status(row, exc)
-            finish(row, status)
-            if bar is not None:
-                bar.update(1)
+            _finish_batch(fut, futures[fut], finish, bar)
     except BaseException:  # Ctrl-C, SIGTERM: the scheduler drops the tasks nobody waits for
         client.cancel(list(futures))
         raise

@@ -132,6 +132,7 @@ def tune(
     progress: bool = False,
     figure: bool = True,
     fidelity: str = "mujoco",
+    threads: int = 1,
 ):
     """Run (or continue) a study of ``trials`` more trials; returns (study, summary dict).
 
@@ -150,6 +151,9 @@ def tune(
         0.1 s per trial, exact where the stacks do not saturate; the trial's ``peaks`` are then
         Davenport estimates and its ``saturates`` attribute says whether the predicted peak
         force exceeds the stacks' limit). A study keeps the fidelity it was started with.
+    threads : the cases of each trial's evaluation at once on this many threads, on the native
+        engine (:class:`~railflex.tuning.evaluate.Evaluator` ``threads``; default 1: one by one
+        on the reference loop); only for the evaluator built here.
     """
     import optuna
 
@@ -164,7 +168,9 @@ def tune(
     storage = storage or default_storage(out)
     study_name = study_name or f"tune-{scenario}"
     if evaluator is None:
-        evaluator = Evaluator(scenario, points=points)
+        evaluator = Evaluator(scenario, points=points, threads=threads)
+    elif int(threads) != 1 and int(threads) != evaluator.threads:
+        raise ConfigError(f"threads: the evaluator given runs {evaluator.threads} thread(s), got threads = {threads}")
     if fidelity == "linear" and not hasattr(evaluator.pipeline, "linear_case"):
         raise ConfigError(f"fidelity: 'linear' needs a scenario with a frequency-domain model (track input), "
                           f"got '{scenario}'")
