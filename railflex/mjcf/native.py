@@ -44,7 +44,8 @@ repeated evaluation at the same time, e.g. ``mj_forward`` then ``mj_step``, reco
 from the same state); time going backwards, or fresh ``userdata`` (``mj_resetData``), starts
 from the vehicle's ``aux0``.
 
-Why a callback and not (yet) an engine plugin: the callback reuses the numba kernels of the
+Why a callback in this process (and the engine plugin for model files): the callback reuses
+the numba kernels of the
 reference loop unchanged (the same code, hence agreement to round-off: beam vehicle 3 s
 controlled, qpos 1.2e-15 and qvel 4.9e-12 relative to their largest values; metro vehicle on
 the wheel-rail contact 1 s, controlled, 1.7e-15 / 1.3e-13; kinematic metro vehicle 1.5e-15 /
@@ -55,15 +56,15 @@ the native step is faster than the reference loop: controlled beam vehicle 9.7-1
 railflex forces 4.2-5.2 us, controller 0.05-0.9 us), controlled metro vehicle on the contact
 16.3-18.7 us per 0.5 ms step instead of 20.7-23.7 (27-31x instead of 21-24x) -- the reference
 loop records floor kinematics and element forces every recorded step, the native loop
-qpos/qvel only. Its limits, which a C engine plugin would lift (per-instance state, no
-process-global hook, a model file that another process can load with the plugin library):
+qpos/qvel only. Its limits -- lifted by the engine plugin of
+:mod:`railflex.mjcf.plugin_export`, which links these same kernels into a MuJoCo plugin
+library with per-``mjData`` state and writes a model file another process loads with it:
 
 - the callback is global to the process (``mujoco.set_mjcb_passive``): models without the
   ``railflex_native`` numeric are left alone, but another library's passive callback cannot
   be active at the same time;
 - the :class:`NativeModel` must outlive every use of its model (the model holds the raw
-  address of its context), and the context lives in this process: an exported model file has
-  MuJoCo's own dynamics only;
+  address of its context), and the context lives in this process;
 - the wheel-rail contact and the controllers keep their state per element/controller object,
   so a model with them is stepped by one ``MjData`` at a time (batches: one model per run);
 - multi-stage integrators (RK4) would evaluate the held forces per stage (refused).

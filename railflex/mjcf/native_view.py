@@ -3,9 +3,10 @@
 Both step the model with plain ``mujoco.mj_step`` while the railflex passive callback is
 installed, so what is shown is railflex's dynamics (flexible car body, suspension, contact,
 controller) -- in this process: the callback and the model's context live in the Python
-process that built the :class:`~railflex.mjcf.native.NativeModel`; a model file opened in
-another process (``python -m mujoco.viewer``, ``simulate``) has MuJoCo's rigid-body dynamics
-only.
+process that built the :class:`~railflex.mjcf.native.NativeModel`. For another process
+(``python -m mujoco.viewer``, ``simulate``), export the model with its engine plugin
+(:mod:`railflex.mjcf.plugin_export`, ``railflex export NAME --format mjcf``) and load the plugin
+library there first.
 
 - :func:`view`: the interactive passive viewer (needs a display; without one a clear error).
 - :func:`render_gif`: offscreen frames (``mujoco.Renderer``; headless with ``MUJOCO_GL=egl``
