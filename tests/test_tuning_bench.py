@@ -52,6 +52,14 @@ def test_mujoco_vehicle_matches_the_independent_linear_reference(problem):
     assert np.sqrt(np.mean((y - ref) ** 2)) / np.sqrt(np.mean(ref**2)) < 0.01
 
 
+def test_side_by_side_native_engine_equals_the_reference_loop(problem):
+    """The benchmark's railflex side runs on the native engine; same response as the loop."""
+    t_n, y_n, _ = ec.railflex_response(problem, 0.3, timestep=1e-3)
+    t_r, y_r, _ = ec.railflex_response(problem, 0.3, timestep=1e-3, engine="reference")
+    np.testing.assert_array_equal(t_n, t_r)
+    assert np.max(np.abs(y_n - y_r)) < 1e-9 * np.max(np.abs(y_r))
+
+
 def test_mujoco_vehicle_converges_at_second_order(problem):
     """With the modal damping split half implicit / half explicit (trapezoidal in the
     leapfrog reading of semi-implicit Euler) the error against the exact linear response

@@ -13,7 +13,9 @@ the coordinates (CoM translation, small rotation, modal q), ``M = diag(m I, J_co
 (attachment at the nearest kept node on a rigid arm: ``Phi_i = Phi_n - off~ Psi_n``, (2.5)),
 likewise D; solved exactly from rest (particular solution + ``expm`` of the homogeneous part).
 
-railflex: the MuJoCo vehicle (``build_vehicle`` + ``Simulation``) at its time step.
+railflex: the MuJoCo vehicle (``build_vehicle`` + ``Simulation``) at its time step, stepped on the native
+engine (every railflex force inside ``mj_step``, :mod:`railflex.mjcf.native_run`; the same
+response as the reference loop to 1e-9, tests/test_tuning_bench.py).
 Exudyn: ``ObjectGenericODE2`` with the same M, K, D and the force as a Python
 ``forceUserFunction``, generalized-alpha with spectral radius 1 (trapezoidal rule), at
 several step sizes. ``speed_ratio`` = Exudyn CPU time at railflex's error / railflex CPU
@@ -41,10 +43,12 @@ from dataclasses import replace
 import numpy as np
 import scipy.linalg as sla
 
+from railflex.errors import InputError
 from railflex.flexbody.library import load_body
 from railflex.linalg import skew
 from railflex.mjcf.build import BuildOptions, FloorPoint, build_vehicle
 from railflex.mjcf.parameters import beam_params
+from railflex.mjcf.native_run import native_run
 from railflex.mjcf.simulate import Simulation
 
 __all__ = ["compare", "exudyn_available", "linear_problem", "reference_response", "railflex_response",
@@ -128,8 +132,13 @@ def reference_response(prob: dict, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def railflex_response(prob: dict, duration: float, *, timestep: float = 2.5e-4) -> tuple[np.ndarray, np.ndarray, float]:
-    """(t, output, CPU s of the run) of the MuJoCo vehicle."""
+def railflex_response(prob: dict, duration: float, *, timestep: float = 2.5e-4,
+                      engine: str = "native") -> tuple[np.ndarray, np.ndarray, float]:
+    """(t, output, CPU s of the run) of the MuJoCo vehicle; ``engine`` "native" (every railflex
+    force inside ``mj_step``, :mod:`railflex.mjcf.native_run`) or "reference" (the Python-set-up
+    compiled loop of :class:`~railflex.mjcf.simulate.Simulation`)."""
+    if engine not in ("native", "reference"):
+        raise InputError(f"engine: expected 'native' or 'reference', got {engine!r}")
     vehicle = build_vehicle(prob["params"], prob["body"],
                             options=BuildOptions(timestep=timestep, mode="carbody_alone", gravity=False),
                             floor_points=(FloorPoint("centre", prob["floor_point"]),))
@@ -141,10 +150,11 @@ def railflex_response(prob: dict, duration: float, *, timestep: float = 2.5e-4) 
         f[:, :, 2] = F0 * np.sin(w * np.asarray(tt))[:, None]
         return f
 
-    sim.run(0.05, point_forces=forces)  # warm-up (compiles or loads the loop)
     every = max(1, int(round(1e-3 / timestep)))
+    runner = sim if engine == "reference" else native_run(sim, duration, point_forces=forces)
+    runner.run(0.05, point_forces=forces)  # warm-up (compiles or loads the loop)
     c0 = time.process_time()
-    res = sim.run(duration, point_forces=forces, record_every=every)
+    res = runner.run(duration, point_forces=forces, record_every=every)
     cpu = time.process_time() - c0
     z = res.floor_pos[:, 0, 2]
     return res.time, z - z[0], cpu
