@@ -154,7 +154,8 @@ def _walk(obj, arrays: dict, funcs: dict, depth: int = 0) -> None:
             arrays.setdefault(obj.ctypes.data, obj)
         return
     if isinstance(obj, CFunc):
-        funcs[int(obj.address)] = obj
+        if obj.address is not None:
+            funcs[int(obj.address)] = obj
         return
     if isinstance(obj, (tuple, list)):
         for x in obj:
@@ -204,8 +205,8 @@ def _relocations(blob: _Blob, funcs: dict, fixed: dict[tuple[int, int], tuple[in
         for i in sorted(given):
             kind, target = fixed[(addr, i)]
             blob.relocs.append((blob.offset[addr] + 8 * i, kind, target))
-        for i in np.flatnonzero(flat != 0):
-            i = int(i)
+        for idx in np.flatnonzero(flat != 0):
+            i = int(idx)
             if i in given:
                 continue
             where = blob.offset[addr] + 8 * i
