@@ -35,24 +35,6 @@ def rel(a, b):
     return float(np.abs(a - b).max() / np.abs(b).max())
 
 
-@pytest.fixture(scope="module")
-def beam():
-    from railflex.mjcf.track_excitation import track_input
-    from railflex.scenarios.beam_vehicle import (
-        build_design,
-        case_vehicle,
-        make_controller,
-    )
-    from railflex.scenarios.runner import resolve_config
-
-    cfg = resolve_config("beam-vehicle")
-    setup = build_design(cfg, "nominal")
-    v, _ = case_vehicle(cfg, setup, "observer")
-    trk, _ = track_input(spectrum=f"erri-b176-{cfg.track.level}", speed=cfg.track.speed, duration=4.0,
-                         seed=cfg.seed, channels=("vertical",))
-    return v, trk, (lambda: make_controller(cfg, setup, "observer", v))
-
-
 @pytest.mark.parametrize("controlled", [False, True])
 def test_beam_vehicle_plain_mj_step_equals_reference_loop(beam, controlled):
     v, trk, make = beam

@@ -82,20 +82,6 @@ def check_against_reference(child, ref, nm):
         np.testing.assert_array_equal(child["batch_sens"][b], child["acc"])
 
 
-@pytest.fixture(scope="module")
-def beam():
-    from railflex.mjcf.track_excitation import track_input
-    from railflex.scenarios.beam_vehicle import build_design, case_vehicle, make_controller
-    from railflex.scenarios.runner import resolve_config
-
-    cfg = resolve_config("beam-vehicle")
-    setup = build_design(cfg, "nominal")
-    v, _ = case_vehicle(cfg, setup, "observer")
-    trk, _ = track_input(spectrum=f"erri-b176-{cfg.track.level}", speed=cfg.track.speed, duration=2.0,
-                         seed=cfg.seed, channels=("vertical",))
-    return v, trk, (lambda: make_controller(cfg, setup, "observer", v))
-
-
 def test_exported_beam_vehicle_runs_in_a_fresh_process_like_railflex(beam, tmp_path):
     v, trk, make = beam
     T = 1.0
@@ -170,19 +156,21 @@ def test_cli_export_mjcf_of_a_scenario_matches_its_reference_run(tmp_path, capsy
     check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nc.native)
 
 
-def test_cli_view_without_a_display_writes_a_video_or_says_what_to_set(tmp_path, monkeypatch, capsys):
-    from railflex.cli import main
+def test_cli_view_without_a_display_writes_a_video_or_says_what_to_set(tmp_path):
+    """Run as a user does, in its own process (a failed OpenGL context cannot be retried in one
+    process): no display -> a note and a GIF from the offscreen renderer (EGL), or, without
+    offscreen OpenGL, an error that says what to set."""
+    import os
 
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.chdir(tmp_path)
-    rc = main(["view", "beam-vehicle", "--duration", "0.1"])
-    err = capsys.readouterr().err
-    assert "no display" in err
-    if rc == 0:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["MUJOCO_GL"] = "egl"
+    res = subprocess.run([sys.executable, "-m", "railflex", "view", "beam-vehicle", "--duration", "0.1"],
+                         capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
+    assert "no display" in res.stderr
+    if res.returncode == 0:
         assert (tmp_path / "beam-vehicle-nominal-observer.gif").stat().st_size > 0
-    else:  # no offscreen OpenGL in this process: the message says what to set
-        assert "MUJOCO_GL" in err
+    else:
+        assert "MUJOCO_GL" in res.stderr, res.stderr[-2000:]
 
 
 def test_cli_names_the_scenarios_it_can_export(capsys):
