@@ -148,6 +148,8 @@ def test_cli_export_mjcf_of_a_scenario_matches_its_reference_run(tmp_path, capsy
     nc = scenario_native("carbody-alone", overrides=["seed=3"], duration=0.1)
     prep = nc.prepared
     ref = prep.simulation.run(prep.duration, **dict(prep.inputs))
+    moved = out.rename(tmp_path / "moved")  # the folder moves as a whole: data found beside the library
+    out = moved
     man = json.loads((out / "manifest.json").read_text())
     ex = plugin_export.ExportedModel(directory=out, xml=out / man["model"], library=out / man["plugin_library"],
                                      data=out / man["data"], manifest=out / "manifest.json", plugin_name=man["plugin"],

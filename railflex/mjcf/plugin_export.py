@@ -517,6 +517,12 @@ def export_mjcf(nm, out_dir, *, name: str = "vehicle") -> ExportedModel:
         "model": xml_path.name, "plugin_library": lib.name, "plugin": plugin_name, "data": data_path.name,
         "timestep_s": nm.dt, "steps_tabulated": nm.n_steps, "duration_s": (nm.n_steps - 1) * nm.dt,
         "keyframe": "start",
+        "data_lookup": "beside the plugin library, then config 'dir' (the export folder), "
+                       "$RAILFLEX_PLUGIN_DATA_DIR, the working folder",
+        "flags": {"where": f"userdata[{_native._H_FLAGS}]",
+                  "bits": {str(_native.FLAG_BEYOND_TABLE): "past the tabulated track input (last row held)",
+                           str(_native.FLAG_CONTROLLER_EXHAUSTED): "more controller calls than prepared "
+                                                                    "(voltages held)"}},
         "sensor": {"name": "railflex_floor_acc", "unit": "m/s^2",
                    "layout": "floor point x (x, y, z), world axes, rigid + elastic, without gravity",
                    "floor_points": [p.name for p in v.floor_points]},

@@ -15,6 +15,8 @@
 
    The generated header railflex_plugin_gen.h names the plugin and lists the functions. */
 
+#define _GNU_SOURCE
+#include <dlfcn.h>
 #include <fcntl.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -189,6 +191,14 @@ static int rf_find_path(const mjModel* m, int instance, char* out, size_t n) {
     snprintf(out, n, "%s", data);
     return access(out, R_OK) == 0 ? 0 : -1;
   }
+  Dl_info info; /* beside this library first: the export folder can be moved as a whole */
+  if (dladdr((void*)&rf_find_path, &info) && info.dli_fname) {
+    const char* slash = strrchr(info.dli_fname, '/');
+    if (slash) {
+      snprintf(out, n, "%.*s/%s", (int)(slash - info.dli_fname), info.dli_fname, data);
+      if (access(out, R_OK) == 0) return 0;
+    }
+  }
   if (dir && *dir) {
     snprintf(out, n, "%s/%s", dir, data);
     if (access(out, R_OK) == 0) return 0;
@@ -217,8 +227,8 @@ static int rf_init(const mjModel* m, mjData* d, int instance) {
   rf_state* s = (rf_state*)calloc(1, sizeof(rf_state));
   if (!s) return -1;
   if (rf_find_path(m, instance, s->path, sizeof(s->path)) != 0) {
-    mju_warning("railflex plugin: data file '%s' not found (config 'data'/'dir', or set "
-                "RAILFLEX_PLUGIN_DATA_DIR, or run from the export folder)",
+    mju_warning("railflex plugin: data file '%s' not found (beside the plugin library, in config 'dir', "
+                "in $RAILFLEX_PLUGIN_DATA_DIR or the working folder)",
                 mj_getPluginConfig(m, instance, "data"));
     free(s);
     return -1;
