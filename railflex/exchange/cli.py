@@ -70,6 +70,8 @@ def register(subparsers) -> None:
     mj = e.add_argument_group("--format mjcf (SCENARIO: beam-vehicle, carbody-alone, metro-straight, metro-curve; "
                               "also uses --case and --duration)")
     importlib.import_module(_MJCF_EXPORT_MODULE).add_case_arguments(mj, with_case=False, with_duration=False)
+    mj.add_argument("--cpu", default=None, help="target CPU of the plugin library: an LLVM CPU name (x86-64-v3, ...) "
+                    "or host (this CPU's every extension); default: a portable x86-64 baseline")
     e.set_defaults(func=cmd_export)
 
 

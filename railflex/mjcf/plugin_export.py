@@ -31,8 +31,9 @@ function, an ``mjData`` field offset) is recorded, and the plugin patches it whe
 file (privately, copy-on-write) into each ``mjData``. State is therefore per ``mjData``: many
 ``mjData`` of one exported model run independently (threads, ``mujoco.rollout``).
 
-Limits: the library is built for this machine's CPU and the MuJoCo release it was compiled
-against (it links ``libmujoco`` by soname; another release refuses to load it); the track
+Limits: the library's machine code targets a portable x86-64 baseline (:data:`DEFAULT_CPU`;
+``cpu="host"``: this machine's CPU with all its vector extensions) and the MuJoCo release it
+was compiled against (it links ``libmujoco`` by soname; another release refuses to load it); the track
 input and point forces are tabulated for ``duration`` (past it the last row is held and a flag
 set, as in the native step); a C compiler (``cc``, or ``$CC``) is needed to export.
 
@@ -63,7 +64,7 @@ from railflex.mjcf import kernel
 from railflex.mjcf import native as _native
 from railflex.version import __version__
 
-__all__ = ["DATA_FIELDS", "ExportedModel", "export_mjcf"]
+__all__ = ["DATA_FIELDS", "DEFAULT_CPU", "ExportedModel", "export_mjcf"]
 
 #: mjData fields whose byte offsets a relocation of kind 2 writes (index = target; the C shim's
 #: ``rf_data_field`` lists them in this order)
@@ -297,12 +298,26 @@ def _object_code(cfunc, target_machine) -> tuple[bytes, str]:
     return target_machine.emit_object(mod), entry
 
 
-def _target_machine():
+#: default target CPU of the plugin's machine code: x86-64 with SSE4.2/POPCNT (x86-64-v2,
+#: every x86-64 CPU since about 2009), so an export runs on other machines of the fleet;
+#: "host" uses every feature of this CPU (AVX-512 here: such a library crashes with SIGILL on
+#: a CPU without them, and under valgrind)
+DEFAULT_CPU = "x86-64-v2"
+
+
+def _target_machine(cpu: str = DEFAULT_CPU):
     import llvmlite.binding as llvm
 
     target = llvm.Target.from_default_triple()
-    return target.create_target_machine(cpu=llvm.get_host_cpu_name(), features=llvm.get_host_cpu_features().flatten(),
-                                        opt=2, reloc="pic", codemodel="default")
+    if cpu == "host":
+        name, features = llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
+    else:
+        name, features = cpu, ""
+    try:
+        return target.create_target_machine(cpu=name, features=features, opt=3, reloc="pic", codemodel="default")
+    except RuntimeError as exc:
+        raise InputError(f"cpu: expected 'host' or an LLVM CPU name such as x86-64-v2/x86-64-v3, got {cpu!r} "
+                         f"({exc})") from None
 
 
 def _compiler() -> str:
@@ -475,10 +490,11 @@ def _model_xml(nm, plugin_name: str, data_name: str, out_dir: Path, n_floor: int
     return ET.tostring(root, encoding="unicode")
 
 
-def export_mjcf(nm, out_dir, *, name: str = "vehicle") -> ExportedModel:
+def export_mjcf(nm, out_dir, *, name: str = "vehicle", cpu: str = DEFAULT_CPU) -> ExportedModel:
     """Write ``nm`` (a :class:`~railflex.mjcf.native.NativeModel`) as an MJCF folder with its
     engine plugin (module docstring); returns the :class:`ExportedModel`. The force elements'
-    and controller's states are taken at their initial values (``nm.reset_data``)."""
+    and controller's states are taken at their initial values (``nm.reset_data``). ``cpu``:
+    target CPU of the library's machine code (:data:`DEFAULT_CPU`, "host", or an LLVM CPU name)."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: expected a folder, {out.name} is a file")
@@ -496,7 +512,7 @@ def export_mjcf(nm, out_dir, *, name: str = "vehicle") -> ExportedModel:
                    np.ascontiguousarray(v.fp_r, float), np.ascontiguousarray(v.fp_phi, float), np.zeros((3, 3)),
                    np.zeros((8, 3)), np.zeros((max(nf, 1), 3)), np.zeros((max(nf, 1), 3))]
     root_ctx = pack_arrays(*root_arrays)
-    tm = _target_machine()
+    tm = _target_machine(cpu)
     data, order = _data_file(nm, root_arrays, pipar, root_ctx)
     objects = [_object_code(f, tm) for f in order]
     h = hashlib.sha256(data)
@@ -515,7 +531,7 @@ def export_mjcf(nm, out_dir, *, name: str = "vehicle") -> ExportedModel:
     manifest = {
         "format": "railflex-mjcf-export/1",
         "model": xml_path.name, "plugin_library": lib.name, "plugin": plugin_name, "data": data_path.name,
-        "timestep_s": nm.dt, "steps_tabulated": nm.n_steps, "duration_s": (nm.n_steps - 1) * nm.dt,
+        "cpu": cpu, "timestep_s": nm.dt, "steps_tabulated": nm.n_steps, "duration_s": (nm.n_steps - 1) * nm.dt,
         "keyframe": "start",
         "data_lookup": "beside the plugin library, then config 'dir' (the export folder), "
                        "$RAILFLEX_PLUGIN_DATA_DIR, the working folder",

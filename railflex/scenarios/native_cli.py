@@ -65,11 +65,11 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def export_mjcf_command(args: argparse.Namespace) -> int:
     """``railflex export NAME --format mjcf --out DIR``."""
-    from railflex.mjcf.plugin_export import export_mjcf
+    from railflex.mjcf.plugin_export import DEFAULT_CPU, export_mjcf
 
     args.name = args.source
     nc = _native_case(args)
-    ex = export_mjcf(nc.native, args.out)
+    ex = export_mjcf(nc.native, args.out, cpu=args.cpu or DEFAULT_CPU)
     print(f"{ex.directory}: {ex.xml.name}, {ex.library.name}, {ex.data.name} ({nc.scenario} {nc.case}/{nc.variant}, "
           f"{ex.n_steps} steps of {ex.dt * 1e3:g} ms; plugin {ex.plugin_name})")
     return 0

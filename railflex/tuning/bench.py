@@ -77,6 +77,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from railflex.errors import ModelError
 from railflex.flexbody.library import build_body
 from railflex.mjcf.build import BuildOptions
 from railflex.mjcf.native import native_simulation
@@ -341,6 +342,52 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
             "single_run_us_per_step": min(single) / n * 1e6, "load_avg": list(os.getloadavg())}
 
 
+def plugin_bench(duration: float = 1.0, n_batch: int = 4) -> dict:
+    """The exported engine plugin (:mod:`railflex.mjcf.plugin_export`) against the in-process
+    callback, the controlled beam vehicle: CPU per step through ``mujoco.rollout`` (plugin
+    model, one ``MjData``) and :func:`~railflex.mjcf.native_batch.step_native` (callback), best
+    of 2 each, and a batch of ``n_batch`` runs of ONE plugin model on 1 and 2 threads (its state
+    is per ``MjData``). ``{"available": False, "message"}`` without a C compiler."""
+    from railflex.mjcf.plugin_export import export_mjcf  # the exporter needs llvmlite codegen, loaded on use
+
+    sim, inputs, controller, _ = _beam_setup(duration)
+    n = int(round(duration / float(sim.model.opt.timestep)))
+    nm = native_simulation(sim, duration, controller=controller(), **inputs)
+    with tempfile.TemporaryDirectory() as tmp:  # the plugin maps its data file from here
+        try:
+            ex, export_s, _ = _cpu(export_mjcf, nm, Path(tmp) / "beam")
+        except ModelError as exc:
+            return {"available": False, "message": str(exc)}
+        mujoco.mj_loadPluginLibrary(str(ex.library))
+        m = mujoco.MjModel.from_xml_path(str(ex.xml))
+        return _plugin_timings(m, sim, inputs, controller, duration, n, n_batch, export_s)
+
+
+def _plugin_timings(m, sim, inputs, controller, duration, n, n_batch, export_s) -> dict:
+    from mujoco import rollout  # MuJoCo's thread pool
+
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    s0 = np.zeros(mujoco.mj_stateSize(m, full))
+    mujoco.mj_getState(m, d, s0, full)
+    plug, call = [], []
+    for _ in range(2):
+        _, c, _ = _cpu(rollout.rollout, [m], d, s0[None], nstep=n)
+        plug.append(c)
+        nm = native_simulation(sim, duration, controller=controller(), **inputs)
+        _, c, _ = _cpu(step_native, nm, nm.new_data(), n, record_every=1)
+        call.append(c)
+    wall = {}
+    for nthread in (1, 2):
+        datas = [mujoco.MjData(m) for _ in range(nthread)]
+        with rollout.Rollout(nthread=nthread) as pool:
+            _, _, wall[nthread] = _cpu(pool.rollout, [m] * n_batch, datas, np.tile(s0, (n_batch, 1)), nstep=n)
+    return {"available": True, "plugin_us_per_step": min(plug) / n * 1e6, "callback_us_per_step": min(call) / n * 1e6,
+            "export_cpu_s": export_s, "batch_one_model": n_batch, "batch_speedup_2_threads": wall[1] / wall[2],
+            "load_avg": list(os.getloadavg())}
+
+
 def fe_pipeline_seconds(name: str = "beam-carbody") -> float:
     """Wall time of building ``name`` from its FE model (no cache), s."""
 
@@ -403,6 +450,8 @@ def run_bench(*, quick: bool = False, exudyn: bool = True, log=None) -> dict:
     details["native_step"] = native_step_bench(1.0 if quick else 3.0)
     say("batched rollouts on 1 and 2 threads ...")
     details["rollout"] = rollout_bench(8 if quick else 32, 1.0)
+    say("exported engine plugin vs the in-process callback ...")
+    details["plugin"] = plugin_bench(1.0)
     if not quick:
         say("metro cost breakdown ...")
         details["metro_breakdown"] = metro_cost_breakdown()
