@@ -48,6 +48,13 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   averages 4-11 on the 2 shared cores (no free second core; plain MuJoCo rollouts of a
   30-body model did not scale there either); per vehicle-step 10.2-10.8 us in the batch vs
   9.9-10.3 us for a single run.
+- ``details["plugin"]``: the controlled beam vehicle exported with its engine plugin
+  (:mod:`railflex.mjcf.plugin_export`) and stepped by ``mujoco.rollout`` against the in-process
+  callback (CPU per step), and a batch of 4 runs of one plugin model on 1 and 2 threads (its
+  state is per ``MjData``). Measured (loaded shared machine, load 4): plugin 19.4 us vs callback
+  13.0 us per step in one run, 14.8-22.9 vs 16.0-19.3 in another -- the same within the
+  machine's noise; callgrind per step: MuJoCo 76k instructions, railflex forces 75k (the car
+  body's modal sums at its 18 attachment points x 21 modes are half of it), floor sensor 14k.
 - ``fe_pipeline_s``: wall time of ``build_body("beam-carbody")`` (FE beam model, Guyan/modal
   reduction, FRMs, SID terms; no cache).
 - ``details["fe_pipeline_metro_s"]`` (not with ``quick``): the same for ``metro-carbody``
