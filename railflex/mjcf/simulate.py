@@ -455,6 +455,9 @@ class Simulation:
         v, m, d = self.vehicle, self.model, self.data
         nrec = rec["r_t"].shape[0]
         qfrc = np.zeros(m.nv)
+        nl_Ls = m.tendon_lengthspring[v.nl_id, 0].copy() if v.nl_id.size else np.zeros(0)
+        no_ext, no_rec = np.zeros(0, np.int64), np.zeros((nrec, 0))  # element outputs: ``extra``, from Python
+        scratch = (np.empty((3, 3)), np.empty((8, 3)))
         for k in range(n):
             t = t0 + k * dt
             kernel.compute_forces(v.tables, d.qpos, d.qvel, self.aux, presc[k], pf[k], qfrc, aux_rate, el_out, v.work, dt)
@@ -467,26 +470,17 @@ class Simulation:
                 el.apply(v, d, t)
             record = (s0 + k) % record_every == 0 and ri < nrec
             if record:
-                rec["r_t"][ri] = t
-                rec["r_qpos"][ri] = d.qpos
-                rec["r_qvel"][ri] = d.qvel
-                rec["r_el"][ri, :el_out.size] = el_out
+                kernel.record_state(ri, t, d.qpos, d.qvel, rec["r_t"], rec["r_qpos"], rec["r_qvel"])
                 for el in self.force_elements:
                     for name, val in el.outputs().items():
                         extra.setdefault(name, []).append(np.asarray(val, float).copy())
             mujoco.mj_step(m, d)
             self.aux[:] = aux_rate
-            if record:
-                rec["r_el"][ri, el_out.size:] = v.native_link_forces(d)
-                kernel.floor_kinematics(rec["r_qpos"][ri], rec["r_qvel"][ri], d.qacc, v.cb_qadr, v.cb_dadr,
-                                        v.mode_qadr, v.mode_dadr, v.fp_r, v.fp_phi,
-                                        rec["r_fpos"][ri], rec["r_fvel"][ri], rec["r_facc"][ri],
-                                        np.empty((3, 3)), np.empty((8, 3)))
-                q = rec["r_qpos"][ri][v.mode_qadr]
-                st = v.act_G @ q
-                rec["r_stroke"][ri] = st
-                rec["r_volt"][ri] = self._ctrl
-                rec["r_aforce"][ri] = v.act_fv * self._ctrl - v.act_k * st
-                rec["r_sens"][ri] = v.sen_C @ q
+            if record:  # the compiled loops' recording (kernel.record_outputs)
+                kernel.record_outputs(ri, el_out, no_ext, no_ext, d.ten_length, d.ten_velocity, v.nl_id, v.nl_k,
+                                      v.nl_d, nl_Ls, d.qacc, v.tables[5], v.tables[6], v.cb_qadr, v.cb_dadr, v.fp_r,
+                                      v.fp_phi, self._ctrl, v.act_G, v.act_fv, v.act_k, v.sen_C, rec["r_qpos"],
+                                      rec["r_qvel"], rec["r_el"], no_rec, rec["r_fpos"], rec["r_fvel"], rec["r_facc"],
+                                      rec["r_volt"], rec["r_aforce"], rec["r_stroke"], rec["r_sens"], *scratch)
                 ri += 1
         return ri

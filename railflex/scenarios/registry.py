@@ -10,9 +10,15 @@ A scenario is *tunable* (``railflex tune``, :class:`railflex.tuning.evaluate.Eva
 entry names a ``pipeline`` module with the pipeline functions::
 
     build_design(cfg) -> design
-    run_case(cfg, design, case, variant, *, cache=None, progress=False) -> CaseRun
+    run_case(cfg, design, case, variant, *, cache=None, progress=False, engine="reference") -> CaseRun
     stability_margins(cfg, design, variant, *, plants, sampled=True, cache=None) -> {plant: 1/s}
     linear_case(cfg, design, case, variant, *, cache=None) -> RidePSD       (optional)
+    prepare_case(cfg, design, case, variant, *, cache=None) -> PreparedCase (optional: the
+        native engine and threads, railflex.scenarios.pipeline; with)
+    finish_case(cfg, prep, arrays) -> CaseRun
+
+A scenario whose ``run`` takes ``engine`` ("reference" or "native") runs natively in
+``railflex sweep --threads N``.
 
 and its config has ``cases``, ``duration``, ``settle`` and a ``control`` section of
 :class:`railflex.scenarios.metro_common.MetroControlConfig`. Registering such an entry is all
