@@ -13,9 +13,8 @@ entry names a ``pipeline`` module with the pipeline functions::
     run_case(cfg, design, case, variant, *, cache=None, progress=False, engine="reference") -> CaseRun
     stability_margins(cfg, design, variant, *, plants, sampled=True, cache=None) -> {plant: 1/s}
     linear_case(cfg, design, case, variant, *, cache=None) -> RidePSD       (optional)
-    prepare_case(cfg, design, case, variant, *, cache=None) -> PreparedCase (optional: the
-        native engine and threads, railflex.scenarios.pipeline; with)
-    finish_case(cfg, prep, arrays) -> CaseRun
+    prepare_case(cfg, design, case, variant, *, cache=None) -> PreparedCase  (optional, with
+    finish_case(cfg, prep, arrays) -> CaseRun     finish_case: native engine, threads; pipeline.py)
 
 A scenario whose ``run`` takes ``engine`` ("reference" or "native") runs natively in
 ``railflex sweep --threads N``.
