@@ -23,6 +23,13 @@ Agreement with the reference loop: the forces are the same kernels, summed into
 MuJoCo's accumulated ``data.time``; measured (tests/test_native_run.py) every recorded array
 within ~1e-12 of its largest value, the scenario metrics within 1e-9 relative.
 
+Cost, measured side by side on the shared 2-core machine (load 2.9-3.9, so ranges): the
+same as the reference loop with the same recording -- controlled beam vehicle at 1 ms 17-26
+us per step (reference 20-26), controlled metro vehicle on the wheel-rail contact at 0.5 ms
+60-61 us (reference 61); :func:`railflex.mjcf.native_batch.step_native`, which records
+qpos/qvel only, is the faster native figure of :mod:`railflex.mjcf.native`. Two beam runs of
+20 s on 2 threads against one by one: 0.8-1.66x (the machine's other load decides).
+
 Threads: :func:`run_threads` runs independent callables (each building and running its own
 NativeRun) on a ThreadPoolExecutor; the compiled loop and the callback release the GIL.
 A native model with force elements or a controller keeps their state per object, so every
