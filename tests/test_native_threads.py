@@ -114,3 +114,17 @@ def test_sweep_threads_equal_the_points_one_by_one(tmp_path):
         run_sweep("carbody-alone", grid, out_dir=tmp_path / "c", overrides=fixed, workers=0, threads=2, figures=True)
     with pytest.raises(ConfigError, match="native engine"):
         run_sweep("bounce", {"seed": ["1"]}, out_dir=tmp_path / "d", workers=0, threads=2)
+
+
+def test_run_threads_leaves_the_global_handlers_as_it_found_them():
+    from railflex.errors import InputError
+    from railflex.mjcf.native_run import run_threads
+
+    before = mujoco.get_mju_user_warning()
+    assert run_threads([lambda k=k: k * k for k in range(5)], 2) == [0, 1, 4, 9, 16]
+    assert mujoco.get_mju_user_warning() is before and mujoco.get_mjcb_passive() is None
+    with pytest.raises(ZeroDivisionError):
+        run_threads([lambda: 1, lambda: 1 / 0], 2)
+    assert mujoco.get_mju_user_warning() is before and mujoco.get_mjcb_passive() is None
+    with pytest.raises(InputError, match="threads"):
+        run_threads([lambda: 1], 0)

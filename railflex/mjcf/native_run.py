@@ -92,8 +92,9 @@ class NativeRun:
         nm = self.native
         if actuator_forces is not None:
             raise InputError("actuator_forces: not available on the native engine (use the reference loop)")
-        for name, given, own in (("controller", controller, nm.controller), ("track_input", track_input, nm.track_input),
-                                 ("point_forces", point_forces, nm.point_forces)):
+        own_inputs = (("controller", controller, nm.controller), ("track_input", track_input, nm.track_input),
+                      ("point_forces", point_forces, nm.point_forces))
+        for name, given, own in own_inputs:
             if given is not own:
                 raise InputError(f"{name}: a native run uses its model's own (given to native_model); "
                                  f"got {'none' if given is None else 'another one'}")
@@ -226,7 +227,13 @@ def run_threads(tasks: Iterable[Callable], threads: int) -> list:
     """The results of the callables ``tasks`` (in order), run on ``threads`` threads (1: one by
     one in this thread). Meant for native runs, whose compiled loops release the GIL; the
     passive callback stays installed while the pool runs. The first exception is raised after
-    the pool has finished."""
+    the pool has finished.
+
+    MuJoCo's warning handler is process-global too: each run's own capture
+    (:func:`~railflex.mjcf.health.quiet_mujoco_warnings`) restores what it found, and runs on
+    threads leave in any order, so the pool holds one capture around them all: the handler is
+    the caller's again afterwards (during the pool a warning's text may land in another run's
+    list; the health checks themselves read each run's own ``data.warning`` counters)."""
     tasks = list(tasks)
     threads = int(threads)
     if threads < 1:
@@ -235,6 +242,7 @@ def run_threads(tasks: Iterable[Callable], threads: int) -> list:
         return [t() for t in tasks]
     from concurrent.futures import ThreadPoolExecutor
 
-    with passive_callback(), ThreadPoolExecutor(max_workers=min(threads, len(tasks))) as pool:
+    with (quiet_mujoco_warnings([]), passive_callback(),
+          ThreadPoolExecutor(max_workers=min(threads, len(tasks))) as pool):
         futures = [pool.submit(t) for t in tasks]
         return [f.result() for f in futures]
