@@ -163,9 +163,12 @@ def run_point(scenario: str, overrides: Sequence[str], folder: str, figures: boo
 def run_points(scenario: str, points: Sequence[tuple], figures: bool = False, threads: int = 1) -> list[dict]:
     """Run a batch of points ``(overrides, folder, expected_hash)`` at once on ``threads``
     threads, each on the native engine (:func:`run_point`; the compiled loops release the GIL);
-    returns their status dicts in order. What the pool or Dask workers execute with ``--threads``."""
-    return run_threads([functools.partial(run_point, scenario, ov, folder, figures, h, "native")
-                        for ov, folder, h in points], max(1, int(threads)))
+    returns their status dicts in order. What the pool or Dask workers execute with ``--threads``.
+    One BLAS-thread limit around the batch: each point's own (:func:`run_point`) restores what it
+    found, and threads leave in any order."""
+    with blas_threads(1):
+        return run_threads([functools.partial(run_point, scenario, ov, folder, figures, h, "native")
+                            for ov, folder, h in points], max(1, int(threads)))
 
 
 def load_sweep(out_dir: str | os.PathLike) -> dict:
