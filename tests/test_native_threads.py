@@ -128,3 +128,13 @@ def test_run_threads_leaves_the_global_handlers_as_it_found_them():
     assert mujoco.get_mju_user_warning() is before and mujoco.get_mjcb_passive() is None
     with pytest.raises(InputError, match="threads"):
         run_threads([lambda: 1], 0)
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_threads_flag_is_documented(command, capsys):
+    from railflex.cli import build_parser
+
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--threads N" in text and "native engine" in text
