@@ -63,6 +63,7 @@ from railflex.scenarios.result import FLOOR_POINTS, Result, Run, Series, metrics
 from railflex.scenarios.signals import spectra_of
 from railflex.scenarios.vehicle_series import floor_metrics, vehicle_scene, vehicle_series
 from railflex.track import WHEEL_OUTPUTS, WheelRailContact, safety_outputs, seed_curve, synthesize_irregularities
+from railflex.track.contact import ContactOptions
 from railflex.track.contact_geometry import WheelsetDimensions, build_contact_table
 from railflex.track.profiles import s1002, uic60
 from railflex.track.rig import rolling_qvel
@@ -74,6 +75,12 @@ Variant = Literal["uncontrolled", "observer"]
 Case = Literal["regular", "fault1", "fault2"]
 FADE_IN_M = 20.0  # m: irregularities faded in ahead of the leading wheelset (WheelRailContact.fade_in_m)
 WHEELS = {"wheelset1_left": 0, "wheelset1_right": 1, "wheelset3_left": 4, "wheelset3_right": 5}
+SUBSTEP_ABOVE_S = 5e-4
+"""s: above this time step the contact is sub-stepped (``ContactOptions(normal="substep")``), up to it
+explicit. Measured over 14 s against the explicit contact at 0.125 ms (Y/Q of the four wheels,
+Wk weighted RMS at the nine floor points, uncontrolled and observer): explicit 0.5 ms within
+0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, at about
+the cost of the explicit 0.5 ms (the contact's sub-steps are ~60 % of a 1 ms step)."""
 
 
 @dataclass(frozen=True)
@@ -92,7 +99,8 @@ class MetroCurveConfig:
     fault_force_n: float = param(25000.0, gt=0.0, unit="N", doc="F_max of faults 1 and 2")
     fault_frequency_hz: float = param(10.0, gt=0.0, unit="Hz", doc="fault 1")
     fault2_time_s: float = param(8.89, ge=0.0, unit="s", doc="step of fault 2 (seed: time of max Y/Q)")
-    timestep: float = param(5e-4, gt=0.0, le=5e-4, unit="s", doc="MuJoCo time step (flange chatter at 1 ms, see the module)")
+    timestep: float = param(5e-4, gt=0.0, le=1e-3, unit="s",
+                            doc="MuJoCo time step (up to 1 ms with the sub-stepped contact, output_rate_hz 500 there)")
     output_rate_hz: float = param(1000.0, ge=200.0, le=2000.0, unit="Hz")
     exaggeration: float = param(100.0, gt=0.0)
     control: MetroControlConfig = param(MetroControlConfig())
@@ -118,7 +126,8 @@ def twisting_signs(design) -> tuple[float, ...]:
 
 
 def contact_element(cfg, params):
-    """The wheel-rail contact of the seed curve with ``cfg``'s irregularities (faded in)."""
+    """The wheel-rail contact of the seed curve with ``cfg``'s irregularities (faded in),
+    sub-stepped above :data:`SUBSTEP_ABOVE_S`."""
     table = build_contact_table(s1002(), uic60(), dims=WheelsetDimensions(nominal_radius_m=params.wheel_radius))
     irr = None
     if cfg.level != "none":
@@ -129,8 +138,9 @@ def contact_element(cfg, params):
                                         wavelength_min_m=TRACK_WAVELENGTH_MIN_M,
                                         wavelength_max_m=TRACK_WAVELENGTH_MAX_M)
     track = seed_curve(final_straight_m=150.0)  # 400 m: the seed leaves the last straight open
+    settings = ContactOptions(normal="substep" if cfg.timestep > SUBSTEP_ABOVE_S * (1 + 1e-9) else "explicit")
     return WheelRailContact("wr", [f"wheelset_{k}" for k in range(1, 5)], track, irregularities=irr,
-                            table=table, origin_s_m=30.0, travel_direction="-x", warn=False,
+                            table=table, settings=settings, origin_s_m=30.0, travel_direction="-x", warn=False,
                             fade_in_m=FADE_IN_M)
 
 

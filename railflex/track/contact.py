@@ -60,7 +60,8 @@ state is clamped to the table edge, the force is computed there and a flag bit i
 (1: lateral, 2: roll, 4: penetration above ``max_penetration_m``, 8: track end); forces are
 never NaN. :class:`~railflex.track.force_element.WheelRailContact` warns on flags.
 
-Time step: the creep and Hertz forces are evaluated once per step (explicit). Measured with
+Time step: by default (``ContactOptions(normal="explicit")``) the creep and Hertz forces are
+evaluated once per step. Measured with
 the rigs of :mod:`railflex.track.rig` (semi-implicit Euler): a free wheelset is stable at
 dt = 1 ms from 2 m/s up, a bogie at 22 m/s in R = 250 m at 1 ms; results at 0.2 ms and 1 ms
 agree. On the metro vehicle (railflex.scenarios.metro_curve: flexible car body, four free
@@ -88,6 +89,44 @@ chatter near s = 181-183 m (raw Y/Q 2-3.2 for a few ms): the 2 m sliding-mean Y/
 right was 0.669 / 0.616 / 0.652 and of wheelset 3 right 0.614 / 0.495 / 0.516 at 0.125 / 0.25 /
 0.5 ms (Y/Q differences below about 10 % were not resolved; with the corrected contact the
 spread is 1.5 %, see above). Irregularities beyond their sampled range hold their end values.
+
+Sub-stepped contact (``ContactOptions(normal="substep")``): most of the dynamic wheel load is
+the wheelset's normal mode on the Hertz springs (180-210 Hz on the metro, excited by the
+0.1 m grid of the irregularities, 222 Hz at 22 m/s, and by the flange; on perfect rails in
+the curve too), which an explicit step resolves only while omega dt is small (0.15 at 0.125
+ms, 1.2 at 1 ms: the mode is mistuned and Y/Q and the car body's response move by 2-4 %).
+Within each MuJoCo step of length h the kernel then integrates each wheelset alone under
+its full contact forces (re-evaluated at every sub-step: the pose moved by the sub-steps'
+displacement, the rails' irregularities at the new arc length, the velocity for the
+creepages and the damping) plus its other generalised forces held over the step (railflex's
+forces already in ``qfrc_applied`` -- the element must come after them --, gravity and the
+gyroscopic term omega x I omega of MuJoCo's free-joint bias), by symplectic Euler with
+n = ceil(omega_max h / ``substep_omega_h``) sub-steps (omega_max: the stiffest patch's
+normal frequency over the wheelset's apparent mass there; at most 64). It applies the force
+that makes MuJoCo's semi-implicit step (new velocity = chord, position + h chord) land on
+the sub-stepped pose, M (dx / h - u) / h - F_other, and keeps the sub-steps' end velocity as
+the wheelset's velocity for the next step (MuJoCo's velocity is the chord; the state is
+dropped on :meth:`~railflex.track.force_element.WheelRailContact.reset` or when MuJoCo's
+velocity is not the chord it was given). Exact for MuJoCo's mass-matrix block of a free
+wheelset (no children, centre of mass at its origin, no joint damping: checked at bind);
+static evaluations (:meth:`~railflex.track.force_element.WheelRailContact.static_context`)
+stay explicit; the outputs are the step start's. Holding the normal force alone (creep
+forces explicit) was measured to destabilise the wheelsets at 1 ms, and sub-steps on a
+linearised patch (geometry held) to miss the flange root (Y/Q +10-25 %). Measured on
+metro-curve (regular, 14 s, uncontrolled / observer) against the explicit contact at 0.125
+ms (0.0625 ms: Y/Q of wheelset 1 right -0.92 % / +0.02 %, everything else within 0.1 %):
+
+============================  ===============  =============  ================
+largest difference            explicit 0.5 ms  explicit 1 ms  sub-stepped 1 ms
+============================  ===============  =============  ================
+Y/Q (2 m mean), 4 wheels      0.76 %           3.62 %         0.75 %
+Wk floor, 9 points            0.42 %           1.78 %         0.89 %
+Wd floor (lateral), 9 points  0.12 %           0.46 %         0.23 %
+============================  ===============  =============  ================
+
+Cost: the sub-steps are full contact evaluations (4-5 per wheelset at 1 ms, ~54 us for the
+four wheelsets against ~14 us explicit), so the metro vehicle at 1 ms sub-stepped runs at
+about the speed of the explicit 0.5 ms (``railflex bench``).
 
 Per-wheel outputs (rows 2 i + 0 left, 2 i + 1 right -- left and right of the track, looking
 towards increasing s, whatever the direction of the wheelset's body y axis --, columns
@@ -140,6 +179,13 @@ class ContactOptions:
     method : "hertz" (default, fast): one Hertz ellipse per patch at its minimum-gap point;
         "strip": the non-elliptic patch of the interpenetration region (strip method, see
         the module docstring), for wide or conformal patches
+    normal : "explicit" (default): the forces evaluated once at the step's start; "substep":
+        within each time step the contact forces of a wheelset are sub-stepped with the
+        wheelset's own motion (see the module docstring, "Time step"; needs the step and the
+        wheelsets' inertia, which :class:`~railflex.track.force_element.WheelRailContact`
+        takes from the model; a direct kernel call without them is explicit)
+    substep_omega_h : the sub-steps resolve the fastest patch's normal frequency omega
+        (sqrt of its Hertz stiffness over the wheelset's apparent mass) to omega h_sub <= this
     """
 
     friction: float = 0.36
@@ -151,6 +197,8 @@ class ContactOptions:
     max_penetration_m: float = 0.5e-3
     lead: bool = True
     method: str = "hertz"
+    normal: str = "explicit"
+    substep_omega_h: float = 0.3
 
     def __post_init__(self):
         if not (0 <= self.friction < 2):
@@ -161,12 +209,20 @@ class ContactOptions:
             raise InputError(f"ContactOptions.saturation: expected 'polach', 'fastsim' or 'none', got {self.saturation!r}")
         if self.method not in ("hertz", "strip"):
             raise InputError(f"ContactOptions.method: expected 'hertz' or 'strip', got {self.method!r}")
+        if self.normal not in ("substep", "explicit"):
+            raise InputError(f"ContactOptions.normal: expected 'substep' or 'explicit', got {self.normal!r}")
+        if not (0.0 < self.substep_omega_h <= 2.0):
+            raise InputError(f"ContactOptions.substep_omega_h: expected 0 < omega h <= 2, got {self.substep_omega_h}")
 
-    def vector(self) -> np.ndarray:
+    def vector(self, *, timestep: float = 0.0, gravity=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """The kernel's settings; ``timestep`` (s) and ``gravity`` (m/s^2) for the sub-stepped
+        normal force (timestep 0: explicit whatever ``normal`` says)."""
+        theta = self.substep_omega_h if self.normal == "substep" else 0.0
         return np.array([self.friction, self.v_min_m_s, self.normal_damping, self.polach_ka,
                          self.polach_ks, {"none": 0.0, "polach": 1.0, "fastsim": 2.0}[self.saturation],
                          self.max_penetration_m, 1.0 if self.lead else 0.0,
-                         1.0 if self.method == "strip" else 0.0])
+                         1.0 if self.method == "strip" else 0.0, theta, float(timestep),
+                         float(gravity[0]), float(gravity[1]), float(gravity[2])])
 
 
 @dataclass(frozen=True)
@@ -247,7 +303,7 @@ def wheelset_contact(table: ContactTable, track: TrackArrays, settings: ContactO
     _contact_kernel(np.ascontiguousarray(table.data), strip_data(table), creep_coefficients(table.poisson),
                     table_parameters(table), track.track, track.ds,
                     track.irr, track.irr_s0, track.irr_ds, settings.vector(), xpos, xmat, qvel,
-                    body_ids, dof_adr, s_state, qfrc, out)
+                    body_ids, dof_adr, s_state, qfrc, out, np.zeros((0, 19)), np.zeros((0, 13)))
 
 
 def fastsim_forces(a_m: float, b_m: float, xi_x: float, xi_y: float, spin_1_per_m: float, *,

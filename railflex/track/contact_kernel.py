@@ -15,6 +15,7 @@ import functools
 import numba
 import numpy as np
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.compiled import KERNEL_SIGNATURE, ctx_f64, ctx_i64
 from railflex.track.contact_geometry import FIELDS
 
@@ -186,247 +187,411 @@ def _fastsim(a, b, xi_x, xi_y, spin, nforce, mu, gmod, c11, c22, c23, nx, ny):
 
 @numba.njit(cache=True)
 def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett,
-                    xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out):
-    # tpar: p0, dp, psi0, dpsi, p_nominal, rail_offset, b, r0, G
+                    xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden):
+    """Adds the contact forces of the wheelsets to ``qfrc`` and writes the outputs (see
+    :mod:`railflex.track.contact`). sett[9]: sub-stepped contact, omega h_sub of the sub-steps
+    (0: explicit), sett[10]: the step h (s), sett[11:14]: gravity; wmass (nw, 19): mass, the
+    3x3 body-frame inertia and its inverse of each wheelset; hidden (nw, 13): each wheelset's
+    sub-stepping state (valid, the sub-steps' end velocity, the chord velocity given to MuJoCo)."""
+    wh = 0.0
+    hstep = 0.0
+    nw = body_ids.shape[0]
+    if sett.shape[0] >= 14 and wmass.shape[0] >= nw and hidden.shape[0] >= nw:
+        wh = sett[9]
+        hstep = sett[10]
+    substep = wh > 0.0 and hstep > 0.0
+    nocol = out.shape[1]
+    fe = np.zeros(6)
+    fo = np.zeros(6)
+    u = np.zeros(6)
+    v = np.zeros(6)
+    dx = np.zeros(6)
+    pos = np.zeros(3)
+    rot = np.zeros(9)
+    rd = np.zeros(9)
+    ofirst = np.zeros((2, nocol))
+    nomass = np.zeros(0)
+    work = np.empty((7, 3))
+    vals = np.empty(tab.shape[3])
+    sbuf = np.empty(strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1)
+    sres = np.empty(6)
+    for iw in range(nw):
+        b = body_ids[iw]
+        dof = dof_adr[iw]
+        for k in range(6):
+            u[k] = qvel[dof + k]
+        if not substep:
+            for k in range(9):
+                rot[k] = xmat[b, k]
+            _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xpos[b], rot, u,
+                             s_state, iw, out, fe, nomass, work, vals, sbuf, sres, 3)
+            for k in range(6):
+                qfrc[dof + k] += fe[k]
+            continue
+        wm = wmass[iw]
+        m = wm[0]
+        # the wheelset's velocity at the step's start: the sub-steps' end velocity of the last
+        # step if MuJoCo's velocity is still the chord it was given (plus any change since),
+        # else MuJoCo's (MuJoCo's semi-implicit step moves a body by its chord velocity)
+        fresh = hidden[iw, 0] < 0.5
+        for k in range(6):
+            if abs(u[k] - hidden[iw, 7 + k]) > 1e-3 * (1.0 + abs(hidden[iw, 7 + k])):
+                fresh = True
+        for k in range(6):
+            v[k] = u[k] if fresh else hidden[iw, 1 + k] + u[k] - hidden[iw, 7 + k]
+            dx[k] = 0.0
+        # the wheelset's other generalised forces over the step: railflex's forces already in
+        # qfrc, gravity and the gyroscopic term of MuJoCo's free-joint bias (omega x I omega)
+        i0 = wm[1] * u[3] + wm[2] * u[4] + wm[3] * u[5]
+        i1 = wm[4] * u[3] + wm[5] * u[4] + wm[6] * u[5]
+        i2 = wm[7] * u[3] + wm[8] * u[4] + wm[9] * u[5]
+        fo[0] = qfrc[dof] + m * sett[11]
+        fo[1] = qfrc[dof + 1] + m * sett[12]
+        fo[2] = qfrc[dof + 2] + m * sett[13]
+        fo[3] = qfrc[dof + 3] - (u[4] * i2 - u[5] * i1)
+        fo[4] = qfrc[dof + 4] - (u[5] * i0 - u[3] * i2)
+        fo[5] = qfrc[dof + 5] - (u[3] * i1 - u[4] * i0)
+        ns = 1
+        isub = 0
+        flags = 0
+        while isub < ns:
+            # the sub-step's pose: position + dx, orientation R exp(dtheta) (body frame)
+            for k in range(3):
+                pos[k] = xpos[b, k] + dx[k]
+            _rotvec(dx[3], dx[4], dx[5], rd)
+            for a in range(3):
+                for c in range(3):
+                    rot[3 * a + c] = (xmat[b, 3 * a] * rd[c] + xmat[b, 3 * a + 1] * rd[3 + c]
+                                      + xmat[b, 3 * a + 2] * rd[6 + c])
+            # the arc length: three Newton steps from the last step's, one from the last sub-step's
+            om2 = _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, pos, rot, v,
+                                   s_state, iw, out, fe, wm, work, vals, sbuf, sres, 3 if isub == 0 else 1)
+            if isub == 0:
+                ns = int(np.ceil(hstep * np.sqrt(om2) / wh))
+                if ns < 1:
+                    ns = 1
+                elif ns > 64:
+                    ns = 64
+                for r in range(2):
+                    for k in range(nocol):
+                        ofirst[r, k] = out[2 * iw + r, k]
+            hs = hstep / ns
+            for r in range(2):
+                flags |= int(out[2 * iw + r, 11])
+            # symplectic Euler on the wheelset alone: M dv = hs (F_o + F_contact)
+            for k in range(3):
+                v[k] += hs * (fo[k] + fe[k]) / m
+            g3 = fo[3] + fe[3]
+            g4 = fo[4] + fe[4]
+            g5 = fo[5] + fe[5]
+            for a in range(3):
+                v[3 + a] += hs * (wm[10 + 3 * a] * g3 + wm[11 + 3 * a] * g4 + wm[12 + 3 * a] * g5)
+            for k in range(6):
+                dx[k] += hs * v[k]
+            isub += 1
+        # the force that makes MuJoCo's step land on the sub-stepped pose: its new velocity is
+        # the chord dx / h, M (dx / h - u) / h = F_o + F
+        hidden[iw, 0] = 1.0
+        for k in range(6):
+            hidden[iw, 1 + k] = v[k]
+            hidden[iw, 7 + k] = dx[k] / hstep
+        for k in range(3):
+            qfrc[dof + k] += m * (dx[k] / hstep - u[k]) / hstep - fo[k]
+        for a in range(3):
+            mk = 0.0
+            for c in range(3):
+                mk += wm[1 + 3 * a + c] * (dx[3 + c] / hstep - u[3 + c])
+            qfrc[dof + 3 + a] += mk / hstep - fo[3 + a]
+        # outputs: at the step's start (the recorded time, as the state), the flags of all sub-steps
+        for r in range(2):
+            for k in range(nocol):
+                out[2 * iw + r, k] = ofirst[r, k]
+            out[2 * iw + r, 11] = flags
+
+
+_MAXP = 4  # patches per wheelset: tread and flange of each wheel
+@numba.njit(cache=True)
+def _rotvec(a, b, c, r):
+    """Rotation matrix (row-major, 9) of the rotation vector (a, b, c) (Rodrigues)."""
+    th = np.sqrt(a * a + b * b + c * c)
+    if th < 1e-12:
+        s1 = 1.0
+        s2 = 0.5
+    else:
+        s1 = np.sin(th) / th
+        s2 = (1.0 - np.cos(th)) / (th * th)
+    r[0] = 1.0 - s2 * (b * b + c * c)
+    r[1] = -s1 * c + s2 * a * b
+    r[2] = s1 * b + s2 * a * c
+    r[3] = s1 * c + s2 * a * b
+    r[4] = 1.0 - s2 * (a * a + c * c)
+    r[5] = -s1 * a + s2 * b * c
+    r[6] = -s1 * b + s2 * a * c
+    r[7] = s1 * a + s2 * b * c
+    r[8] = 1.0 - s2 * (a * a + b * b)
+
+
+@numba.njit(cache=True)
+def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xp, R, qv, s_state, iw,
+                     out, fe, wm, work, vals, sbuf, sres, newton):
+    """One wheelset's contact forces at the pose (xp, R: position, row-major rotation) and
+    velocity ``qv`` (MuJoCo's free-joint velocity: linear in the world, angular in the body
+    frame): generalised forces into ``fe`` (6), outputs into rows 2 iw, 2 iw + 1 of ``out``;
+    ``work`` (7, 3), ``vals``, ``sbuf``, ``sres``: scratch (see :func:`_contact_kernel`);
+    ``newton``: iterations of the arc-length projection from ``s_state[iw]``. Returns the
+    largest patch normal frequency squared (1/s^2) if ``wm`` (mass, inertia, inverse
+    inertia) is given, else 0."""
     p0, dp, psi0, dpsi, pnom, roff, bd, r0, gmod = (tpar[0], tpar[1], tpar[2], tpar[3], tpar[4],
                                                    tpar[5], tpar[6], tpar[7], tpar[8])
     mu, vmin, dn, ka, ks, sat, maxpen, lead = (sett[0], sett[1], sett[2], sett[3], sett[4], sett[5], sett[6],
                                                sett[7])
     strip = sett[8] > 0.5 and strips.shape[3] >= 3
     sdy = tpar[9]
-    sbuf = np.empty(strips.shape[3] if strip else 1)
-    sres = np.empty(6)
-    o = np.empty(3)
-    t = np.empty(3)
-    lat = np.empty(3)
-    nrm = np.empty(3)
-    tw = np.empty(3)
-    latw = np.empty(3)
-    nrmw = np.empty(3)
-    vals = np.empty(tab.shape[3])
+    o = work[0]
+    t = work[1]
+    lat = work[2]
+    nrm = work[3]
+    tw = work[4]
+    latw = work[5]
+    nrmw = work[6]
     length = (track.shape[0] - 1) * tds
-    for iw in range(body_ids.shape[0]):
-        b = body_ids[iw]
-        dof = dof_adr[iw]
-        px, py, pz = xpos[b, 0], xpos[b, 1], xpos[b, 2]
-        R = xmat[b]
-        ey0, ey1, ey2 = R[1], R[4], R[7]  # body y axis = axle
-        vx, vy, vz = qvel[dof], qvel[dof + 1], qvel[dof + 2]
-        wl0, wl1, wl2 = qvel[dof + 3], qvel[dof + 4], qvel[dof + 5]
-        wx = R[0] * wl0 + R[1] * wl1 + R[2] * wl2
-        wy = R[3] * wl0 + R[4] * wl1 + R[5] * wl2
-        wz = R[6] * wl0 + R[7] * wl1 + R[8] * wl2
-        # arc length by Newton projection in plan
-        s = s_state[iw]
-        for _ in range(3):
-            _frame(track, tds, s, o, t, lat, nrm)
-            hx, hy = t[0], t[1]
-            nh = np.sqrt(hx * hx + hy * hy)
-            s += ((px - o[0]) * hx + (py - o[1]) * hy) / nh
-        s_state[iw] = s
+    om2max = 0.0
+    px, py, pz = xp[0], xp[1], xp[2]
+    ey0, ey1, ey2 = R[1], R[4], R[7]  # body y axis = axle
+    vx, vy, vz = qv[0], qv[1], qv[2]
+    wl0, wl1, wl2 = qv[3], qv[4], qv[5]
+    wx = R[0] * wl0 + R[1] * wl1 + R[2] * wl2
+    wy = R[3] * wl0 + R[4] * wl1 + R[5] * wl2
+    wz = R[6] * wl0 + R[7] * wl1 + R[8] * wl2
+    # arc length by Newton projection in plan
+    s = s_state[iw]
+    for _ in range(newton):
         _frame(track, tds, s, o, t, lat, nrm)
-        # the "left" wheel (sigma = +1) is the one on the track's left: orient the axle so
-        if ey0 * lat[0] + ey1 * lat[1] + ey2 * lat[2] < 0.0:
-            ey0, ey1, ey2 = -ey0, -ey1, -ey2
-        ftot0 = 0.0
-        ftot1 = 0.0
-        ftot2 = 0.0
-        tq0 = 0.0
-        tq1 = 0.0
-        tq2 = 0.0
-        for side in range(2):
-            sg = 1.0 if side == 0 else -1.0
-            # the wheel's own axle point A (datum plane) and its own track cross-section s_w
-            ax0 = px + sg * bd * ey0
-            ax1 = py + sg * bd * ey1
-            ax2 = pz + sg * bd * ey2
-            # one projection step from the centre's frame (the wheel's axle point is within b of
-            # the centre: the error is b |sin(yaw)| times the track's curvature and heading change)
-            sw = s + sg * bd * (ey0 * t[0] + ey1 * t[1]) / np.sqrt(t[0] * t[0] + t[1] * t[1])
-            _frame(track, tds, sw, o, tw, latw, nrmw)
-            flags = 0
-            if sw < 0.0 or sw > length:
-                flags = 8
-            irr_z = _interp_row(irr, irr_s0, irr_ds, sw, side)
-            irr_y = _interp_row(irr, irr_s0, irr_ds, sw, 2 + side)
-            # w: perpendicular to the axle, in the plane of the axle and the track normal (up)
-            ne = nrmw[0] * ey0 + nrmw[1] * ey1 + nrmw[2] * ey2
-            w0, w1, w2 = nrmw[0] - ne * ey0, nrmw[1] - ne * ey1, nrmw[2] - ne * ey2
-            wn = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-            if wn < 1e-6:  # axle along the track normal (wheelset turned over): no defined wheel
-                w0, w1, w2 = nrmw[0], nrmw[1], nrmw[2]
-                flags |= 2
-            else:
-                w0, w1, w2 = w0 / wn, w1 / wn, w2 / wn
-            if ne > 1.0:
-                ne = 1.0
-            elif ne < -1.0:
-                ne = -1.0
-            roll = np.arcsin(ne)
-            # g: forward, perpendicular to axle and w (the wheel's rolling direction at its bottom)
-            g0 = ey1 * w2 - ey2 * w1
-            g1 = ey2 * w0 - ey0 * w2
-            g2 = ey0 * w1 - ey1 * w0
-            et = ey0 * tw[0] + ey1 * tw[1] + ey2 * tw[2]  # -sin(yaw relative to the track)
-            gt = g0 * tw[0] + g1 * tw[1] + g2 * tw[2]
-            wt = w0 * tw[0] + w1 * tw[1] + w2 * tw[2]
-            rn = np.sqrt(gt * gt + wt * wt)
-            cb = gt / rn if rn > 1e-6 else 1.0
-            sb = -wt / rn if rn > 1e-6 else 0.0
-            syaw = -et
-            cyaw = np.sqrt(max(1.0 - syaw * syaw, 0.0))
-            vt = vx * tw[0] + vy * tw[1] + vz * tw[2]
-            vref = abs(vt)
-            if vref < vmin:
-                vref = vmin
-            dx = ax0 - r0 * w0 - o[0]
-            dy = ax1 - r0 * w1 - o[1]
-            dz = ax2 - r0 * w2 - o[2]
-            dlat = dx * latw[0] + dy * latw[1] + dz * latw[2]
-            dup = dx * nrmw[0] + dy * nrmw[1] + dz * nrmw[2]
-            pf = sg * (dlat - irr_y) - roff
-            hh = dup - irr_z
-            psi = sg * roll
-            row = 2 * iw + side
-            for k in range(out.shape[1]):
-                out[row, k] = 0.0
-            out[row, 16] = -1.0  # Hertz index: not evaluated (Hertz method)
-            nbest = -1.0
-            for patch in range(2):
-                wv, fl = _table_lookup(tab, p0, dp, psi0, dpsi, pf, psi, patch, vals)
-                flags |= fl
-                if wv <= 0.0:
+        hx, hy = t[0], t[1]
+        nh = np.sqrt(hx * hx + hy * hy)
+        s += ((px - o[0]) * hx + (py - o[1]) * hy) / nh
+    s_state[iw] = s
+    _frame(track, tds, s, o, t, lat, nrm)
+    # the "left" wheel (sigma = +1) is the one on the track's left: orient the axle so
+    if ey0 * lat[0] + ey1 * lat[1] + ey2 * lat[2] < 0.0:
+        ey0, ey1, ey2 = -ey0, -ey1, -ey2
+    ftot0 = 0.0
+    ftot1 = 0.0
+    ftot2 = 0.0
+    tq0 = 0.0
+    tq1 = 0.0
+    tq2 = 0.0
+    for side in range(2):
+        sg = 1.0 if side == 0 else -1.0
+        # the wheel's own axle point A (datum plane) and its own track cross-section s_w
+        ax0 = px + sg * bd * ey0
+        ax1 = py + sg * bd * ey1
+        ax2 = pz + sg * bd * ey2
+        # one projection step from the centre's frame (the wheel's axle point is within b of
+        # the centre: the error is b |sin(yaw)| times the track's curvature and heading change)
+        sw = s + sg * bd * (ey0 * t[0] + ey1 * t[1]) / np.sqrt(t[0] * t[0] + t[1] * t[1])
+        _frame(track, tds, sw, o, tw, latw, nrmw)
+        flags = 0
+        if sw < 0.0 or sw > length:
+            flags = 8
+        irr_z = _interp_row(irr, irr_s0, irr_ds, sw, side)
+        irr_y = _interp_row(irr, irr_s0, irr_ds, sw, 2 + side)
+        # w: perpendicular to the axle, in the plane of the axle and the track normal (up)
+        ne = nrmw[0] * ey0 + nrmw[1] * ey1 + nrmw[2] * ey2
+        w0, w1, w2 = nrmw[0] - ne * ey0, nrmw[1] - ne * ey1, nrmw[2] - ne * ey2
+        wn = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if wn < 1e-6:  # axle along the track normal (wheelset turned over): no defined wheel
+            w0, w1, w2 = nrmw[0], nrmw[1], nrmw[2]
+            flags |= 2
+        else:
+            w0, w1, w2 = w0 / wn, w1 / wn, w2 / wn
+        if ne > 1.0:
+            ne = 1.0
+        elif ne < -1.0:
+            ne = -1.0
+        roll = np.arcsin(ne)
+        # g: forward, perpendicular to axle and w (the wheel's rolling direction at its bottom)
+        g0 = ey1 * w2 - ey2 * w1
+        g1 = ey2 * w0 - ey0 * w2
+        g2 = ey0 * w1 - ey1 * w0
+        et = ey0 * tw[0] + ey1 * tw[1] + ey2 * tw[2]  # -sin(yaw relative to the track)
+        gt = g0 * tw[0] + g1 * tw[1] + g2 * tw[2]
+        wt = w0 * tw[0] + w1 * tw[1] + w2 * tw[2]
+        rn = np.sqrt(gt * gt + wt * wt)
+        cb = gt / rn if rn > 1e-6 else 1.0
+        sb = -wt / rn if rn > 1e-6 else 0.0
+        syaw = -et
+        cyaw = np.sqrt(max(1.0 - syaw * syaw, 0.0))
+        vt = vx * tw[0] + vy * tw[1] + vz * tw[2]
+        vref = abs(vt)
+        if vref < vmin:
+            vref = vmin
+        dx = ax0 - r0 * w0 - o[0]
+        dy = ax1 - r0 * w1 - o[1]
+        dz = ax2 - r0 * w2 - o[2]
+        dlat = dx * latw[0] + dy * latw[1] + dz * latw[2]
+        dup = dx * nrmw[0] + dy * nrmw[1] + dz * nrmw[2]
+        pf = sg * (dlat - irr_y) - roff
+        hh = dup - irr_z
+        psi = sg * roll
+        row = 2 * iw + side
+        for k in range(out.shape[1]):
+            out[row, k] = 0.0
+        out[row, 16] = -1.0  # Hertz index: not evaluated (Hertz method)
+        nbest = -1.0
+        for patch in range(2):
+            wv, fl = _table_lookup(tab, p0, dp, psi0, dpsi, pf, psi, patch, vals)
+            flags |= fl
+            if wv <= 0.0:
+                continue
+            gam = vals[_GAM]
+            rad = vals[_RAD]
+            cg, sgm = np.cos(gam), np.sin(gam)
+            dv = -(vals[_G0] + hh)
+            cth = 1.0
+            sth = 0.0
+            if lead > 0.5 and rn > 1e-6:
+                # slope of the wheel radius along the axle (outwards) at the contact,
+                # dr/du = -sg tan(gam - psi) (psi: roll, mrad: second order in psi)
+                cps = 1.0 - 0.5 * psi * psi
+                rprime = -sg * (sgm * cps - cg * psi) / (cg * cps + sgm * psi)
+                arg = rprime * et / rn
+                # the locus lies at most ~RAD arg^2 / 2 below the axle-plane section
+                if dv + rad * arg * arg <= 0.0:
                     continue
-                gam = vals[_GAM]
-                rad = vals[_RAD]
-                cg, sgm = np.cos(gam), np.sin(gam)
-                dv = -(vals[_G0] + hh)
-                cth = 1.0
-                sth = 0.0
-                if lead > 0.5 and rn > 1e-6:
-                    # slope of the wheel radius along the axle (outwards) at the contact,
-                    # dr/du = -sg tan(gam - psi) (psi: roll, mrad: second order in psi)
-                    cps = 1.0 - 0.5 * psi * psi
-                    rprime = -sg * (sgm * cps - cg * psi) / (cg * cps + sgm * psi)
-                    arg = rprime * et / rn
-                    # the locus lies at most ~RAD arg^2 / 2 below the axle-plane section
-                    if dv + rad * arg * arg <= 0.0:
-                        continue
-                    # contact on the yawed wheel: the wheel surface normal is perpendicular to the
-                    # rail (t): -cos(th) w.t + sin(th) g.t = r' e_axle.t (contact locus)
-                    if arg > 0.9:
-                        arg = 0.9
-                    elif arg < -0.9:
-                        arg = -0.9
-                    # theta = asin(arg) - atan2(-w.t, g.t), as sine and cosine without trig calls
-                    c0 = np.sqrt(1.0 - arg * arg)
-                    sth = arg * cb - c0 * sb
-                    cth = c0 * cb + arg * sb
-                    # the locus point lies below the axle-plane point at the same lateral position
-                    # (linear profile about the contact): the vertical gap shrinks by the drop
-                    den = cyaw + rprime * sth * syaw
-                    if den > 0.1:
-                        dv -= rad * (1.0 - cth) + rprime * rad * sth * syaw * cth / den
-                if dv <= 0.0:
-                    continue
-                dnrm = dv * cg
-                if dnrm > maxpen:
-                    flags |= 4
-                # contact frame: e_x = t, e_n = -sg sin(g) lat + cos(g) nrm, e_y = sg cos(g) lat + sin(g) nrm
-                en0 = -sg * sgm * latw[0] + cg * nrmw[0]
-                en1 = -sg * sgm * latw[1] + cg * nrmw[1]
-                en2 = -sg * sgm * latw[2] + cg * nrmw[2]
-                ey_0 = sg * cg * latw[0] + sgm * nrmw[0]
-                ey_1 = sg * cg * latw[1] + sgm * nrmw[1]
-                ey_2 = sg * cg * latw[2] + sgm * nrmw[2]
-                # the contact point: the material point of the undeformed wheel at the contact's
-                # axial coordinate u and rolling radius RAD, at the angle th about the axle (0:
-                # straight below the axle; lead: ahead of it), so that free rolling is
-                # omega = V / RAD and the material velocity has no normal component
-                uu = sg * (bd + vals[_YW])
-                rx = uu * ey0 + rad * (sth * g0 - cth * w0)
-                ry = uu * ey1 + rad * (sth * g1 - cth * w1)
-                rz = uu * ey2 + rad * (sth * g2 - cth * w2)
-                vpx = vx + wy * rz - wz * ry
-                vpy = vy + wz * rx - wx * rz
-                vpz = vz + wx * ry - wy * rx
-                vn = vpx * en0 + vpy * en1 + vpz * en2
-                nforce = vals[_CH] * dnrm * np.sqrt(dnrm) - dn * vn
-                if nforce < 0.0:
-                    nforce = 0.0
-                nforce *= wv
-                sq = np.sqrt(dnrm)
-                a = vals[_A1] * sq
-                bb = vals[_B1] * sq
-                xi_x = (vpx * tw[0] + vpy * tw[1] + vpz * tw[2]) / vref
-                xi_y = (vpx * ey_0 + vpy * ey_1 + vpz * ey_2) / vref
-                # spin about the normal of the right-handed frame (e_x, e_y, e_x x e_y) = sg e_n
-                spin = sg * (wx * en0 + wy * en1 + wz * en2) / vref
-                gab = gmod * a * bb
-                fx = -gab * vals[_C11] * xi_x
-                fy = -gab * (vals[_C22] * xi_y + np.sqrt(a * bb) * vals[_C23] * spin)
-                flin = np.sqrt(fx * fx + fy * fy)
-                fnorm = nforce
-                hidx = -1.0
-                half_width = bb
-                if strip:
-                    # non-elliptic patch: strips of the interpenetration region, FASTSIM on each
-                    _strip_lookup(tab, strips, p0, dp, psi0, dpsi, pf, psi, patch, sbuf)
-                    om = (wx * ey0 + wy * ey1 + wz * ey2) / vref
-                    _strip_patch(sbuf, sdy, dv, bb, rad, gam, nforce, xi_x, xi_y, spin, om, mu, gmod, tpar[10],
-                                 ccoef, sat < 0.5 or mu <= 0.0, sres)
-                    fx, fy, fnorm = sres[0], sres[1], sres[2]
-                    rx += sres[3] * ey_0
-                    ry += sres[3] * ey_1
-                    rz += sres[3] * ey_2
-                    hidx = sres[4]
-                    half_width = sres[5]
-                elif sat > 1.5 and nforce > 0.0:
-                    fx, fy = _fastsim(a, bb, xi_x, xi_y, spin, nforce, mu, gmod, vals[_C11],
-                                      vals[_C22], vals[_C23], 12, 12)
-                elif sat > 0.5 and flin > 0.0 and nforce > 0.0 and mu > 0.0:
-                    eps = np.pi * flin / (4.0 * mu * nforce)
-                    fsat = 2.0 * mu * nforce / np.pi * (ka * eps / (1.0 + (ka * eps) ** 2) + np.arctan(ks * eps))
-                    sc = fsat / flin
-                    fx *= sc
-                    fy *= sc
-                elif sat > 0.5 and (nforce <= 0.0 or mu <= 0.0):  # includes FASTSIM with N = 0
-                    fx = 0.0
-                    fy = 0.0
-                f0 = fnorm * en0 + fx * tw[0] + fy * ey_0
-                f1 = fnorm * en1 + fx * tw[1] + fy * ey_1
-                f2 = fnorm * en2 + fx * tw[2] + fy * ey_2
-                ftot0 += f0
-                ftot1 += f1
-                ftot2 += f2
-                tq0 += ry * f2 - rz * f1
-                tq1 += rz * f0 - rx * f2
-                tq2 += rx * f1 - ry * f0
-                out[row, 0] += f0 * nrmw[0] + f1 * nrmw[1] + f2 * nrmw[2]
-                out[row, 1] += -sg * (f0 * latw[0] + f1 * latw[1] + f2 * latw[2])
-                out[row, 2 + patch] = nforce
-                out[row, 4 + patch] = gam
-                if nforce > nbest:
-                    nbest = nforce
-                    out[row, 6] = xi_x
-                    out[row, 7] = xi_y
-                    out[row, 8] = spin
-                    out[row, 13] = fx
-                    out[row, 14] = fy
-                    out[row, 16] = hidx
-                    out[row, 17] = half_width
-                    out[row, 15] = rad * (sth * gt - cth * wt)  # lead: ahead of the axle point at u
-            out[row, 9] = pf - pnom
-            out[row, 10] = hh
-            out[row, 11] = flags
-            out[row, 12] = sw
-        qfrc[dof] += ftot0
-        qfrc[dof + 1] += ftot1
-        qfrc[dof + 2] += ftot2
-        # torque to body-local axes: R^T tau
-        qfrc[dof + 3] += R[0] * tq0 + R[3] * tq1 + R[6] * tq2
-        qfrc[dof + 4] += R[1] * tq0 + R[4] * tq1 + R[7] * tq2
-        qfrc[dof + 5] += R[2] * tq0 + R[5] * tq1 + R[8] * tq2
+                # contact on the yawed wheel: the wheel surface normal is perpendicular to the
+                # rail (t): -cos(th) w.t + sin(th) g.t = r' e_axle.t (contact locus)
+                if arg > 0.9:
+                    arg = 0.9
+                elif arg < -0.9:
+                    arg = -0.9
+                # theta = asin(arg) - atan2(-w.t, g.t), as sine and cosine without trig calls
+                c0 = np.sqrt(1.0 - arg * arg)
+                sth = arg * cb - c0 * sb
+                cth = c0 * cb + arg * sb
+                # the locus point lies below the axle-plane point at the same lateral position
+                # (linear profile about the contact): the vertical gap shrinks by the drop
+                den = cyaw + rprime * sth * syaw
+                if den > 0.1:
+                    dv -= rad * (1.0 - cth) + rprime * rad * sth * syaw * cth / den
+            if dv <= 0.0:
+                continue
+            dnrm = dv * cg
+            if dnrm > maxpen:
+                flags |= 4
+            # contact frame: e_x = t, e_n = -sg sin(g) lat + cos(g) nrm, e_y = sg cos(g) lat + sin(g) nrm
+            en0 = -sg * sgm * latw[0] + cg * nrmw[0]
+            en1 = -sg * sgm * latw[1] + cg * nrmw[1]
+            en2 = -sg * sgm * latw[2] + cg * nrmw[2]
+            ey_0 = sg * cg * latw[0] + sgm * nrmw[0]
+            ey_1 = sg * cg * latw[1] + sgm * nrmw[1]
+            ey_2 = sg * cg * latw[2] + sgm * nrmw[2]
+            # the contact point: the material point of the undeformed wheel at the contact's
+            # axial coordinate u and rolling radius RAD, at the angle th about the axle (0:
+            # straight below the axle; lead: ahead of it), so that free rolling is
+            # omega = V / RAD and the material velocity has no normal component
+            uu = sg * (bd + vals[_YW])
+            rx = uu * ey0 + rad * (sth * g0 - cth * w0)
+            ry = uu * ey1 + rad * (sth * g1 - cth * w1)
+            rz = uu * ey2 + rad * (sth * g2 - cth * w2)
+            vpx = vx + wy * rz - wz * ry
+            vpy = vy + wz * rx - wx * rz
+            vpz = vz + wx * ry - wy * rx
+            vn = vpx * en0 + vpy * en1 + vpz * en2
+            nforce = vals[_CH] * dnrm * np.sqrt(dnrm) - dn * vn
+            if nforce < 0.0:
+                nforce = 0.0
+            nforce *= wv
+            sq = np.sqrt(dnrm)
+            a = vals[_A1] * sq
+            bb = vals[_B1] * sq
+            xi_x = (vpx * tw[0] + vpy * tw[1] + vpz * tw[2]) / vref
+            xi_y = (vpx * ey_0 + vpy * ey_1 + vpz * ey_2) / vref
+            # spin about the normal of the right-handed frame (e_x, e_y, e_x x e_y) = sg e_n
+            spin = sg * (wx * en0 + wy * en1 + wz * en2) / vref
+            gab = gmod * a * bb
+            fx = -gab * vals[_C11] * xi_x
+            fy = -gab * (vals[_C22] * xi_y + np.sqrt(a * bb) * vals[_C23] * spin)
+            flin = np.sqrt(fx * fx + fy * fy)
+            fnorm = nforce
+            hidx = -1.0
+            half_width = bb
+            if strip:
+                # non-elliptic patch: strips of the interpenetration region, FASTSIM on each
+                _strip_lookup(tab, strips, p0, dp, psi0, dpsi, pf, psi, patch, sbuf)
+                om = (wx * ey0 + wy * ey1 + wz * ey2) / vref
+                _strip_patch(sbuf, sdy, dv, bb, rad, gam, nforce, xi_x, xi_y, spin, om, mu, gmod, tpar[10],
+                             ccoef, sat < 0.5 or mu <= 0.0, sres)
+                fx, fy, fnorm = sres[0], sres[1], sres[2]
+                rx += sres[3] * ey_0
+                ry += sres[3] * ey_1
+                rz += sres[3] * ey_2
+                hidx = sres[4]
+                half_width = sres[5]
+            elif sat > 1.5 and nforce > 0.0:
+                fx, fy = _fastsim(a, bb, xi_x, xi_y, spin, nforce, mu, gmod, vals[_C11],
+                                  vals[_C22], vals[_C23], 12, 12)
+            elif sat > 0.5 and flin > 0.0 and nforce > 0.0 and mu > 0.0:
+                eps = np.pi * flin / (4.0 * mu * nforce)
+                fsat = 2.0 * mu * nforce / np.pi * (ka * eps / (1.0 + (ka * eps) ** 2) + np.arctan(ks * eps))
+                sc = fsat / flin
+                fx *= sc
+                fy *= sc
+            elif sat > 0.5 and (nforce <= 0.0 or mu <= 0.0):  # includes FASTSIM with N = 0
+                fx = 0.0
+                fy = 0.0
+            f0 = fnorm * en0 + fx * tw[0] + fy * ey_0
+            f1 = fnorm * en1 + fx * tw[1] + fy * ey_1
+            f2 = fnorm * en2 + fx * tw[2] + fy * ey_2
+            ftot0 += f0
+            ftot1 += f1
+            ftot2 += f2
+            tq0 += ry * f2 - rz * f1
+            tq1 += rz * f0 - rx * f2
+            tq2 += rx * f1 - ry * f0
+            if wm.shape[0] > 0 and nforce > 0.0:
+                # the patch's normal frequency squared: dN/d(approach) = 1.5 CH sqrt(delta) over
+                # the wheelset's apparent mass along the normal at the contact point
+                c0 = ry * en2 - rz * en1
+                c1 = rz * en0 - rx * en2
+                c2 = rx * en1 - ry * en0
+                j3 = R[0] * c0 + R[3] * c1 + R[6] * c2
+                j4 = R[1] * c0 + R[4] * c1 + R[7] * c2
+                j5 = R[2] * c0 + R[5] * c1 + R[8] * c2
+                q = (en0 * en0 + en1 * en1 + en2 * en2) / wm[0]
+                q += j3 * (wm[10] * j3 + wm[11] * j4 + wm[12] * j5)
+                q += j4 * (wm[13] * j3 + wm[14] * j4 + wm[15] * j5)
+                q += j5 * (wm[16] * j3 + wm[17] * j4 + wm[18] * j5)
+                om2 = 1.5 * vals[_CH] * wv * np.sqrt(dnrm) * q
+                if om2 > om2max:
+                    om2max = om2
+            out[row, 0] += f0 * nrmw[0] + f1 * nrmw[1] + f2 * nrmw[2]
+            out[row, 1] += -sg * (f0 * latw[0] + f1 * latw[1] + f2 * latw[2])
+            out[row, 2 + patch] = nforce
+            out[row, 4 + patch] = gam
+            if nforce > nbest:
+                nbest = nforce
+                out[row, 6] = xi_x
+                out[row, 7] = xi_y
+                out[row, 8] = spin
+                out[row, 13] = fx
+                out[row, 14] = fy
+                out[row, 16] = hidx
+                out[row, 17] = half_width
+                out[row, 15] = rad * (sth * gt - cth * wt)  # lead: ahead of the axle point at u
+        out[row, 9] = pf - pnom
+        out[row, 10] = hh
+        out[row, 11] = flags
+        out[row, 12] = sw
+
+    # generalised forces (torque to body-local axes: R^T tau)
+    fe[0] = ftot0
+    fe[1] = ftot1
+    fe[2] = ftot2
+    fe[3] = R[0] * tq0 + R[3] * tq1 + R[6] * tq2
+    fe[4] = R[1] * tq0 + R[4] * tq1 + R[7] * tq2
+    fe[5] = R[2] * tq0 + R[5] * tq1 + R[8] * tq2
+    return om2max
 
 
 @numba.njit(cache=True)
@@ -568,7 +733,8 @@ def _contact_cfunc_body(t, qpos, qvel, xpos, xmat, qfrc, nq, nv, nbody, ctx):
                     ctx_f64(ctx, 2, 2), scal[0], ctx_f64(ctx, 4, 2),
                     scal[1], scal[2], ctx_f64(ctx, 5, 1), numba.carray(xpos, (nbody, 3)),
                     numba.carray(xmat, (nbody, 9)), numba.carray(qvel, (nv,)), ctx_i64(ctx, 6, 1),
-                    ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 1), numba.carray(qfrc, (nv,)), out)
+                    ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 1), numba.carray(qfrc, (nv,)), out, ctx_f64(ctx, 14, 2),
+                    ctx_f64(ctx, 15, 2))
     bits = 0
     for r in range(out.shape[0]):
         bits |= int(out[r, 11])

@@ -115,6 +115,8 @@ class WheelRailContact:
         self._tpar = table_parameters(self.table)
         self._sett = settings.vector()
         nw = len(self.wheelsets)
+        self._wmass = np.zeros((nw, 19))
+        self._hidden = np.zeros((nw, 13))
         self.out = np.zeros((2 * nw, len(WHEEL_OUTPUTS)))
         self.s_state = np.zeros(nw)
         self._bids = np.zeros(nw, dtype=np.int64)
@@ -148,6 +150,7 @@ class WheelRailContact:
             bid = vehicle.body_id(ws)
             self._bids[k] = bid
             self._dofs[k] = vehicle.dof_address(ws)
+        self._bind_inertia(model)
         import mujoco
 
         data = mujoco.MjData(model)
@@ -161,6 +164,41 @@ class WheelRailContact:
                                       self.irregularities.faded(start_m=self.fade_start_m, length_m=self.fade_in_m),
                                       origin_s_m=self.origin_s_m, travel_direction=self.travel_direction)
 
+    def _bind_inertia(self, model) -> None:
+        """The step, gravity and each wheelset's inertia for the sub-stepped contact
+        (``ContactOptions.normal``): a wheelset must be a free body without children, its
+        centre of mass at its origin and no damping on its joint (its block of MuJoCo's mass
+        matrix is then diag(m, m, m) and the body-frame inertia, and its bias force gravity and
+        omega x I omega)."""
+        import mujoco
+
+        if self.settings.normal == "substep":
+            for k, ws in enumerate(self.wheelsets):
+                b = int(self._bids[k])
+                j = int(model.body_jntadr[b])
+                dof = int(self._dofs[k])
+                if (model.body_jntnum[b] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE
+                        or np.any(model.body_parentid[1:] == b) or np.linalg.norm(model.body_ipos[b]) > 1e-12
+                        or np.any(model.dof_damping[dof:dof + 6] != 0.0)):
+                    raise ModelError(f"WheelRailContact '{self.name}': wheelset '{ws}': the sub-stepped contact "
+                                     f"(ContactOptions(normal='substep')) needs a free body without children, its "
+                                     f"centre of mass at the body origin and no joint damping; use normal='explicit'")
+                rq = np.empty(9)
+                mujoco.mju_quat2Mat(rq, model.body_iquat[b])
+                rq = rq.reshape(3, 3)
+                inertia = rq @ np.diag(model.body_inertia[b]) @ rq.T + np.diag(model.dof_armature[dof + 3:dof + 6])
+                self._wmass[k, 0] = model.body_mass[b] + model.dof_armature[dof]
+                self._wmass[k, 1:10] = inertia.ravel()
+                self._wmass[k, 10:] = np.linalg.inv(inertia).ravel()
+                if np.any(model.dof_armature[dof:dof + 3] != model.dof_armature[dof]):
+                    raise ModelError(f"WheelRailContact '{self.name}': wheelset '{ws}': expected equal armature "
+                                     f"on the translational dofs")
+        self._sett[:] = self.settings.vector(timestep=float(model.opt.timestep), gravity=model.opt.gravity)
+
+    needs_other_forces = True
+    """The sub-stepped contact takes the wheelsets' other generalised forces from
+    ``qfrc_applied``: apply this element after every other force on the wheelsets."""
+
     def _track_xy(self, world_xy) -> np.ndarray:
         """World plan point -> plan point in the geometry's own frame (undo origin_s_m)."""
         if self.origin_s_m == 0.0 and self.travel_direction == "+x":
@@ -172,7 +210,9 @@ class WheelRailContact:
         return f.position[0, :2] + np.array([c * x - s * y, s * x + c * y])
 
     def reset(self, data) -> None:
-        """Re-initialise the arc-length state from the wheelset positions in ``data``."""
+        """Re-initialise the arc-length state from the wheelset positions in ``data`` (and
+        the sub-stepping's velocity state: the next step starts from MuJoCo's velocities)."""
+        self._hidden[:] = 0.0
         for k in range(len(self.wheelsets)):
             self.s_state[k], _ = self.geometry.project(self._track_xy(data.xpos[self._bids[k], :2]))
 
@@ -180,7 +220,7 @@ class WheelRailContact:
         _contact_kernel(self._tab, self._strips, self._ccoef, self._tpar, self.track.track, self.track.ds,
                         self.track.irr, self.track.irr_s0, self.track.irr_ds, self._sett, data.xpos,
                         data.xmat, data.qvel, self._bids, self._dofs, self.s_state,
-                        data.qfrc_applied, self.out)
+                        data.qfrc_applied, self.out, self._wmass, self._hidden)
         flags = self.out[:, 11]
         if np.any(flags):
             self._note_flags(flags, t)
@@ -206,7 +246,8 @@ class WheelRailContact:
         self._fcount = np.zeros(4, np.int64)
         self._ftime = np.zeros(4)
         arrays = (self._tab, self._tpar, self.track.track, self._scal, self.track.irr, self._sett, self._bids,
-                  self._dofs, self.s_state, self.out, self._fcount, self._ftime, self._strips, self._ccoef)
+                  self._dofs, self.s_state, self.out, self._fcount, self._ftime, self._strips, self._ccoef,
+                  self._wmass, self._hidden)
         flat = self.out.reshape(-1)
         if not np.shares_memory(flat, self.out):  # pragma: no cover - out is allocated contiguous
             raise ModelError(f"WheelRailContact '{self.name}': output buffer is not contiguous")
@@ -266,12 +307,15 @@ class WheelRailContact:
         irregularity under each wheel: fade the irregularities in ahead of the vehicle
         (``Irregularities.faded``) for a start without transient."""
         saved = self.track
+        theta = self._sett[9]
         self.track = dataclasses.replace(saved, irr=np.zeros((2, 4)), irr_s0=0.0,
                                          irr_ds=max(saved.length, 1.0))
+        self._sett[9] = 0.0  # static forces: explicit (the sub-stepped force is a time step's)
         try:
             yield self
         finally:
             self.track = saved
+            self._sett[9] = theta
 
     def static_state(self, wheel_load_n: float) -> tuple[float, float]:
         """Height of the axle above the rail-top plane (m) and rolling radius (m) of a

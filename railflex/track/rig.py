@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.errors import ModelError
 
 __all__ = ["Rig", "WheelsetData", "free_wheelset_rig", "seated_pose", "bogie_rig", "PrimarySuspension", "run",
@@ -152,6 +153,7 @@ def seated_pose(contact, *, s0: float, lateral: float = 0.0, yaw: float = 0.0, l
     geometry = contact.geometry
     sett = contact._sett.copy()
     sett[2] = 0.0  # no normal damping (at rest anyway)
+    sett[9] = 0.0  # static forces: explicit normal force
 
     n = geometry.frame(s0).normal[0]
 
@@ -165,7 +167,7 @@ def seated_pose(contact, *, s0: float, lateral: float = 0.0, yaw: float = 0.0, l
                         contact.track.ds, contact.track.irr,
                         contact.track.irr_s0, contact.track.irr_ds, sett, xpos, xmat, np.zeros(6),
                         np.array([1], dtype=np.int64), np.array([0], dtype=np.int64), np.array([float(s0)]),
-                        qfrc, out)
+                        qfrc, out, np.zeros((0, 19)), np.zeros((0, 13)))
         return np.array([qfrc[:3] @ n - load_n, qfrc[3]])
 
     h0, _ = contact.static_state(0.5 * load_n)
@@ -314,11 +316,14 @@ def run(rig: Rig, elements, *, t_end: float, record_every: int = 10, data=None):
     n = int(round(t_end / model.opt.timestep))
     times, qp, qv = [], [], []
     outs: dict[str, list] = {}
+    # the wheel-rail contact after the other elements: its sub-stepped normal force takes the
+    # wheelsets' other forces from qfrc_applied (as in the vehicle's loop)
+    ordered = sorted(elements, key=lambda el: bool(getattr(el, "needs_other_forces", False)))
     for step in range(n):
         mujoco.mj_kinematics(model, d)
         mujoco.mj_comPos(model, d)
         d.qfrc_applied[:] = 0.0
-        for el in elements:
+        for el in ordered:
             el.apply(rig, d, d.time)
         if step % record_every == 0:
             times.append(d.time)

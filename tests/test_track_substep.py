@@ -1,0 +1,112 @@
+"""The sub-stepped wheel-rail contact (ContactOptions(normal="substep"); metro-curve's above 0.5 ms) at 1 ms
+against a fine-step reference (the explicit contact at 0.125 ms, where the contact's normal
+mode, ~180-210 Hz on these wheelsets and most of the dynamic wheel load, is resolved:
+omega dt ~ 0.15; the explicit contact at 1 ms, omega dt ~ 1.2, is not), and the mechanics of
+the sub-stepping (MuJoCo's step lands on the sub-stepped pose).
+"""
+
+import mujoco
+import numpy as np
+import pytest
+
+from railflex.track.contact import ContactOptions
+from railflex.track.force_element import WheelRailContact
+from railflex.track.geometry import straight_track
+from railflex.track.irregularities import synthesize_irregularities
+from railflex.track.rig import PrimarySuspension, bogie_rig, run
+
+G, FRAME_MASS, LOAD, WS_MASS = 9.81, 2600.0, 130e3, 1500.0
+
+
+def _bogie(dt, normal, t_end):
+    track = straight_track(120.0)
+    irr = synthesize_irregularities("erri-b176-high", length_m=120, step_m=0.1, seed=1)
+    contact = WheelRailContact("wr", ["wheelset_1", "wheelset_2"], track, irregularities=irr, fade_in_m=10.0,
+                               warn=False, settings=ContactOptions(normal=normal))
+    q0 = (FRAME_MASS * G + LOAD) / 4 + WS_MASS * G / 2
+    height, radius = contact.static_state(q0)
+    rig = bogie_rig(track, s0=20.0, speed=22.22, height=height, radius=radius, body_load_n=LOAD, dt=dt)
+    primary = PrimarySuspension(preload_n=(FRAME_MASS * G + LOAD) / 4)
+    # the contact first in the list: run() applies it after the suspension (needs_other_forces)
+    run(rig, [contact, primary], t_end=t_end, record_every=1)
+    return contact, rig
+
+
+def test_substep_lands_mujoco_on_the_substepped_pose():
+    # the applied force makes MuJoCo's semi-implicit step move each wheelset by the sub-steps'
+    # displacement: its new velocity is the chord the kernel stored (exact: the wheelset's mass
+    # matrix block, gravity and gyroscopic bias are MuJoCo's own)
+    contact, rig = _bogie(1e-3, "substep", t_end=0.05)
+    d = rig.new_data()
+    primary = PrimarySuspension(preload_n=(FRAME_MASS * G + LOAD) / 4)
+    primary.bind(rig)
+    contact.bind(rig)
+    for _ in range(20):
+        mujoco.mj_kinematics(rig.model, d)
+        mujoco.mj_comPos(rig.model, d)
+        d.qfrc_applied[:] = 0.0
+        primary.apply(rig, d, d.time)
+        contact.apply(rig, d, d.time)
+        chord = contact._hidden[:, 7:].copy()
+        mujoco.mj_step(rig.model, d)
+        for k, dof in enumerate(contact._dofs):
+            np.testing.assert_allclose(d.qvel[dof:dof + 6], chord[k], rtol=1e-12, atol=1e-12)
+    assert np.all(contact._hidden[:, 0] == 1.0)
+    # the static force (equilibrium, linearisation) is the explicit one
+    with contact.static_context():
+        assert contact._sett[9] == 0.0
+    assert contact._sett[9] == ContactOptions().substep_omega_h
+    assert ContactOptions().vector(timestep=1e-3)[9] == 0.0  # the default: explicit
+
+
+def test_contact_options_check_the_normal_force_law():
+    with pytest.raises(Exception, match="normal"):
+        ContactOptions(normal="implicit")
+    with pytest.raises(Exception, match="substep_omega_h"):
+        ContactOptions(substep_omega_h=0.0)
+
+
+def _curve_metrics(dt, normal=None):
+    from railflex.scenarios import metro_curve
+    from railflex.scenarios.runner import run_scenario
+
+    overrides = ["duration=8.5", "cases=regular", "variants=uncontrolled", "output_rate_hz=500", f"timestep={dt}"]
+    if normal is None:
+        result, _ = run_scenario("metro-curve", overrides=overrides)
+    else:  # the same set-up with the contact's normal force law replaced
+        original = metro_curve.contact_element
+
+        def element(cfg, params):
+            el = original(cfg, params)
+            el.settings = ContactOptions(normal=normal)
+            el._sett = el.settings.vector()
+            return el
+
+        metro_curve.contact_element = element
+        try:
+            result, _ = run_scenario("metro-curve", overrides=overrides)
+        finally:
+            metro_curve.contact_element = original
+    m = result.metrics["cases"]["regular"]["variants"]["uncontrolled"]
+    return m["y_over_q_max"], m["weighted_rms"]
+
+
+def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
+    # metro-curve through the curve entry and the whole arc (8.5 s: s = 30-219 m, the arc ends
+    # at 200 m), ERRI B176 high: 2 m sliding-mean Y/Q of the leading wheelsets' wheels and the
+    # ISO 2631 Wk weighted RMS at the nine floor points, sub-stepped contact at 1 ms against
+    # the explicit contact at 0.125 ms (the issue's tolerance: 1 %). Measured: Y/Q within
+    # 0.03-0.70 %, weighted RMS 0.16-0.45 %; the explicit contact at 1 ms: Y/Q 0.42-3.62 %,
+    # weighted RMS 0.19-2.17 % off
+    yq_ref, wk_ref = _curve_metrics(1.25e-4, normal="explicit")
+    yq, wk = _curve_metrics(1e-3)
+    for name, ref in yq_ref.items():
+        assert yq[name] == pytest.approx(ref, rel=0.01), name
+    for name, ref in wk_ref.items():
+        assert wk[name] == pytest.approx(ref, rel=0.01), name
+    assert max(yq_ref.values()) > 0.5  # flange contact of the leading outer wheels
+    # the comparison discriminates: the explicit contact at 1 ms is off by more than 2 %
+    yq_exp, wk_exp = _curve_metrics(1e-3, normal="explicit")
+    worst = max(abs(yq_exp[n] / yq_ref[n] - 1.0) for n in yq_ref)
+    assert worst > 0.02
+    assert max(abs(wk_exp[n] / wk_ref[n] - 1.0) for n in wk_ref) > 0.015
