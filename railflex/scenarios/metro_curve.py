@@ -79,8 +79,10 @@ SUBSTEP_ABOVE_S = 5e-4
 """s: above this time step the contact is sub-stepped (``ContactOptions(normal="substep")``), up to it
 explicit. Measured over 14 s against the explicit contact at 0.125 ms (Y/Q of the four wheels,
 Wk weighted RMS at the nine floor points, uncontrolled and observer): explicit 0.5 ms within
-0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, at about
-the cost of the explicit 0.5 ms (the contact's sub-steps are ~60 % of a 1 ms step)."""
+0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, 19x real
+time against 13-17.5x at the explicit 0.5 ms (controlled, ``railflex bench``; the contact's
+sub-steps are about half of a 1 ms step). The shipped step stays 0.5 ms (1 ms needs
+``output_rate_hz = 500``)."""
 
 
 @dataclass(frozen=True)

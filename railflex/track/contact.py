@@ -124,9 +124,11 @@ Wk floor, 9 points            0.42 %           1.78 %         0.89 %
 Wd floor (lateral), 9 points  0.12 %           0.46 %         0.23 %
 ============================  ===============  =============  ================
 
-Cost: the sub-steps are full contact evaluations (4-5 per wheelset at 1 ms, ~54 us for the
-four wheelsets against ~14 us explicit), so the metro vehicle at 1 ms sub-stepped runs at
-about the speed of the explicit 0.5 ms (``railflex bench``).
+Cost: the sub-steps are full contact evaluations (4-5 per wheelset at 1 ms; the kernel ~54 us
+per call for the four wheelsets against ~14 us explicit). The controlled metro vehicle on
+the contact (``railflex bench``, ``details["metro_vehicle_1ms"]``, two runs on a shared
+2-core machine): 19.1-19.2x real time at 1 ms sub-stepped (52 us per step) against
+13.0-17.5x at the explicit 0.5 ms (29-38 us per step).
 
 Per-wheel outputs (rows 2 i + 0 left, 2 i + 1 right -- left and right of the track, looking
 towards increasing s, whatever the direction of the wheelset's body y axis --, columns

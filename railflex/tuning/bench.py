@@ -13,7 +13,10 @@
 - ``metro_vehicle_rtf``: the full metro vehicle (17 modes + 12 FRMs, two bogies, four free
   wheelsets on the S1002/UIC60 wheel-rail contact of railflex.track, ``metro-curve``'s seed
   curve with ERRI B176 high irregularities faded in, 12 stacks, ZRmB with LQ observer, 0.5 ms)
-  (:func:`metro_contact_rtf`). ``details["metro_vehicle_kinematic"]``: ``metro-straight``'s
+  (:func:`metro_contact_rtf`); ``details["metro_vehicle_1ms"]``: the same at 1 ms with the
+  sub-stepped contact (within 1 % of the 0.125 ms metrics, tests/test_track_substep.py);
+  measured 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x (29-38 us per 0.5 ms step).
+  ``details["metro_vehicle_kinematic"]``: ``metro-straight``'s
   nominal vehicle on the kinematic track input through
   :class:`railflex.tuning.evaluate.Evaluator` (metrics included).
 - ``details["metro_breakdown"]``: CPU ms per simulated second, passive / with a do-nothing
@@ -32,8 +35,9 @@ kernel 6.7 us, recording, controller and piezo forces the rest; target 50x);
 0.5 and 0.25 ms; target > 1); ``fe_pipeline_s`` 0.05-0.09 s, metro car body 5.7-7.9 s.
 What blocks the two real-time targets: MuJoCo's own ``mj_step`` is 35-50 % of a step (CRB and
 factorisation of the 39/71-DOF trees with the modal DOFs, passive forces) and the time step
-cannot grow: the contact vehicle needs <= 0.5 ms (at 1 ms the explicit contact chatters at
-the flange root, :mod:`railflex.track.contact`), so ``mj_step`` alone takes 18-30 ms per
+cannot grow: the contact vehicle needs <= 0.5 ms with the explicit contact (at 1 ms it
+mistunes the wheelsets' contact mode, :mod:`railflex.track.contact`; the sub-stepped contact
+runs 1 ms, ``details["metro_vehicle_1ms"]``), so ``mj_step`` alone takes 18-30 ms per
 simulated second there. The controllers run inside the compiled loop (before: called from
 Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is our kernel.
 - ``native_step_rtf``: the controlled beam vehicle with every railflex force inside MuJoCo's
@@ -161,11 +165,12 @@ def _metro_vehicle(ev, cfg):
                                      options=BuildOptions(timestep=cfg.timestep))[0]
 
 
-def metro_contact_rtf(duration: float = 2.0) -> dict:
+def metro_contact_rtf(duration: float = 2.0, overrides=()) -> dict:
     """Real-time factor of the metro vehicle on the wheel-rail contact (``metro-curve``'s set-up:
     free wheelsets, S1002/UIC60 contact of railflex.track, seed curve with ERRI B176 high
-    irregularities, 22.22 m/s) with the ZRmB controller and LQ observer, after a warm-up."""
-    cfg = resolve_config("metro-curve")
+    irregularities, 22.22 m/s) with the ZRmB controller and LQ observer, after a warm-up;
+    ``overrides``: metro-curve configuration overrides (e.g. the 1 ms step)."""
+    cfg = resolve_config("metro-curve", overrides=tuple(overrides))
     design = metro_common.build_design(cfg.control)
     vehicle, sim, _ = metro_curve.rolling_simulation(cfg, design)
 
@@ -181,6 +186,10 @@ def metro_contact_rtf(duration: float = 2.0) -> dict:
     return {"rtf": duration / cpu, "rtf_wall": duration / wall, "cpu_s": cpu, "cpu_s_all": cpus, "sim_s": duration,
             "us_per_step": cpu / res.steps * 1e6, "timestep": cfg.timestep, "nv": int(vehicle.model.nv),
             **step_profile(vehicle)}
+
+
+METRO_1MS = ("timestep=0.001", "output_rate_hz=500")
+"""metro-curve at 1 ms: the contact sub-stepped (railflex.track.contact, "Time step")."""
 
 
 class _ZeroController:
@@ -453,6 +462,8 @@ def run_bench(*, quick: bool = False, exudyn: bool = True, log=None) -> dict:
     except Exception as exc:  # the contact set-up belongs to other parts: fall back, say why
         details["metro_vehicle"] = dict(details["metro_vehicle_kinematic"],
                                         note=f"contact run failed ({type(exc).__name__}: {exc}); kinematic figure")
+    say("metro vehicle on the sub-stepped wheel-rail contact at 1 ms ...")
+    details["metro_vehicle_1ms"] = metro_contact_rtf(1.0 if quick else 3.0, METRO_1MS)
     say("native step (forces inside mj_step) vs the reference loop ...")
     details["native_step"] = native_step_bench(1.0 if quick else 3.0)
     say("batched rollouts on 1 and 2 threads ...")
