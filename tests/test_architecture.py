@@ -18,7 +18,7 @@ ROOT = Path(railflex.__file__).parent
 #: holds packages that must not import each other.
 LAYERS: dict[str, int] = {
     "errors": 0, "constants": 0, "linalg": 0, "version": 0,
-    "files": 1, "compiled": 1,
+    "files": 1, "compiled": 1, "numba_cache": 1,
     "flexbody": 2, "comfort": 2,
     "track": 3, "carbody": 3, "exchange": 3, "actuators": 3,
     "synthesis": 4, "mjcf": 4, "control": 4,
@@ -168,3 +168,56 @@ def test_cross_package_imports_stand_at_the_top_or_say_why():
             if not any("#" in line for line in here) and "#" not in above:
                 bad.append(f"{name}:{node.lineno} imports {target} inside a function without a reason")
     assert not bad, "\n".join(bad)
+
+
+def test_every_module_with_numba_disk_caching_guards_against_stale_kernels():
+    """numba's cache checks only a function's own file; railflex.numba_cache extends the stamp
+    by all compiled sources. It must be imported before the decorators of every module that
+    caches (a module imported without it would install the plain locators for its functions)."""
+    missing = []
+    for name, path, tree in _modules():
+        text = path.read_text(encoding="utf-8")
+        if "cache=True" not in text or name == "railflex.numba_cache":
+            continue
+        first_def = min((n.lineno for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))),
+                        default=10**9)
+        ok = any(isinstance(n, ast.Import) and any(a.name == "railflex.numba_cache" for a in n.names)
+                 and n.lineno < first_def for n in tree.body)
+        if not ok:
+            missing.append(name)
+    assert missing == []
+
+
+def test_numba_cache_stamp_covers_other_files(tmp_path, monkeypatch):
+    """The stamp of a cached railflex function (the native callback core) carries the digest
+    of all compiled sources, and that digest changes when another file (the force kernels)
+    changes -- measured on a copy of the package."""
+    import shutil
+
+    import numba.core.caching as caching
+
+    import railflex.numba_cache as nc
+    from railflex.mjcf import native
+
+    py_func = native._callback_core.py_func
+    inst = next(i for i in (c.from_function(py_func, py_func.__code__.co_filename)
+                            for c in caching.CacheImpl._locator_classes) if i is not None)
+    assert type(inst).__name__.startswith("Railflex")
+    assert inst.get_source_stamp()[1] == nc.sources_digest()
+    copy = tmp_path / "railflex"
+    shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    monkeypatch.setattr(nc, "_PACKAGE", copy)
+    nc.sources_digest.cache_clear()
+    try:
+        before = nc.sources_digest()
+        kernel_file = copy / "mjcf" / "kernel.py"
+        kernel_file.write_text(kernel_file.read_text() + "\n# changed\n")
+        nc.sources_digest.cache_clear()
+        after_kernel = nc.sources_digest()
+        assert after_kernel != before
+        nc.sources_digest.cache_clear()
+        (copy / "viz" / "__init__.py").write_text((copy / "viz" / "__init__.py").read_text() + "\n# plain\n")
+        assert nc.sources_digest() == after_kernel  # files without compiled code do not count
+    finally:
+        monkeypatch.undo()
+        nc.sources_digest.cache_clear()

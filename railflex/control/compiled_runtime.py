@@ -37,6 +37,7 @@ import functools
 import numba
 import numpy as np
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.compiled import (
     CONTROLLER_SIGNATURE,
     CompiledController,

@@ -27,6 +27,7 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.compiled import address_f64, call_controller, call_kernel
 
 __all__ = ["TABLE_FIELDS", "compute_forces", "piezo_forces", "run_loop", "mj_step_address", "mj_function_address", "make_work",

@@ -87,6 +87,7 @@ import numba
 import numpy as np
 from numba import types
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.actuators import piezo
 from railflex.compiled import (
     address_f64,

@@ -20,6 +20,7 @@ import mujoco
 import numba
 import numpy as np
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.errors import InputError, ModelError
 from railflex.mjcf import kernel
 from railflex.mjcf.native import NativeModel, passive_callback

@@ -58,6 +58,7 @@ import numba
 import numpy as np
 from numba import types
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.compiled import address_f64, address_i64, ctx_f64, ctx_i64, pack_arrays
 from railflex.errors import InputError, ModelError
 from railflex.mjcf import kernel

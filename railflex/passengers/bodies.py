@@ -42,6 +42,7 @@ import mujoco
 import numba
 import numpy as np
 
+import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.compiled import KERNEL_SIGNATURE, CompiledKernel, ctx_f64, ctx_i64, pack_arrays
 from railflex.errors import ModelError
 from railflex.passengers.models import Passenger
