@@ -5,18 +5,24 @@ References:
 - Hertz limit: a 1:40 cone on a rail crown of 300 mm radius (a quadratic gap): the strip
   method must reproduce the Hertz ellipse (Johnson, Contact Mechanics, 1985, 3.4) and
   Kalker's linear creep forces F_x = -G a b c11 xi_x, F_y = -G a b (c22 xi_y + sqrt(ab) c23
-  phi) (Kalker 1967), written here in closed form from railflex.track.hertz. Tolerance 10 %:
-  the strips' aspect ratio follows sqrt(B/A) instead of Hertz's (measured +5.7 % on F_x and
-  F_y, +9 % on the half width, B/A = 1.53).
+  phi) (Kalker 1967), written here in closed form from railflex.track.hertz. Tolerance 1.5 %:
+  measured +0.25 % on F_x, +0.8 % on F_y, -0.5 % on the half width (B/A = 1.53); the strips
+  without the Hertz correction (method "strip-uncorrected": aspect ratio sqrt(B/A)) +5.7 /
+  +5.9 / +9 %.
 - Wide patches: the normal contact of new S1002 on UIC60 1:40 solved on the elastic half
   space (Kalker's NORM principle: uniform pressure elements with Love's influence
   coefficients, Johnson eq. 3.25, active set, total load prescribed) -- itself checked against
   Hertz to 0.1 % here --, with FASTSIM (Kalker 1982) in its linear limit on that patch, each
   row with its own rolling radius (the rigid slip), flexibility of the equivalent ellipse.
-  Measured (50 kN, free rolling at V / r0): widths 19.0 / 18.5 / 17.0 mm at 0 / 0.5 / 1 mm
-  (strip 18.5 / 17.0 / 14.0, Hertz 17.7 / 5.5 / 5.6); F_x 808 / 3631 / 5778 N (strip 341 /
-  4109 / 7025, Hertz -2472 / 7319 / 8319). Tolerances: widths within 20 %; F_x at least 3x
-  closer to the reference than Hertz at 0 and 0.5 mm, within 25 % at 1 mm. The tangential
+  Measured (50 kN, free rolling at V / r0) at 0 / 0.5 / 1 / 2 / 3 mm: widths 19.0 / 18.5 /
+  17.0 / 9.5 / 6.5 mm (strip 20.0 / 19.0 / 13.0 / 6.5 / 6.5, Hertz 17.7 / 5.5 / 5.6 / 5.8 /
+  6.1); F_x 808 / 3631 / 5778 / 9911 / 14096 N (strip 923 / 4189 / 6976 / 10528 / 13639:
+  +14 / +15 / +21 / +6.2 / -3.2 %; Hertz -2472 / 7319 / 8319 / 10680 / 13760: wrong sign /
+  +102 / +44 / +7.8 / -2.4 %; the strips without the Hertz correction 341 / 4109 / 7025 /
+  11664 / 16204: -58 / +13 / +22 / +18 / +15 %). Tolerances: widths within 25 % at 0-1 mm,
+  35 % at 2-3 mm (where the half-space patch is wider than Hertz's, 9.5 against 5.8 mm at
+  2 mm); F_x at least 3x closer to the reference than Hertz at 0 and 0.5 mm, within 22 % at
+  1 mm and 7 % at 2-3 mm; the Hertz index above 0.3 at 0-1 mm, below it at 2-3 mm. The tangential
   part of this reference shares FASTSIM's simplified theory (an exact tangential reference is
   CONTACT's); what it checks is the patch and load distribution, where the two methods differ.
 """
@@ -127,15 +133,20 @@ def test_strip_method_in_the_hertz_limit(crown):
         gab = tab.shear_modulus * a * b
         fx = -gab * c11 * o[COL["xi_x"]]
         fy = -gab * (c22 * o[COL["xi_y"]] + np.sqrt(a * b) * c23 * o[COL["spin"]])
-        tol = 1e-2 if method == "hertz" else 0.1
+        tol = 1e-2 if method == "hertz" else 0.015
         assert o[COL["F_long"]] == pytest.approx(fx, rel=tol)
         assert o[COL["F_lat"]] == pytest.approx(fy, rel=tol)
         assert o[COL["patch_half_width"]] == pytest.approx(b, rel=tol)
-    assert 0.0 <= o[COL["patch_index"]] < 0.15
-    # saturated: FASTSIM on the strips against FASTSIM on the Hertz ellipse
+    assert 0.0 <= o[COL["patch_index"]] < 0.02  # measured 0.005 (uncorrected strips: 0.09)
+    # saturated: FASTSIM on the strips against FASTSIM on the Hertz ellipse (measured +3.5 %,
+    # uncorrected +5.6 %)
     hz = _kernel(tab, z, method="hertz", saturation="fastsim", V=10.0, spin_radius=c[F["RAD"]] / (1 - 3e-3))
     st = _kernel(tab, z, method="strip", saturation="fastsim", V=10.0, spin_radius=c[F["RAD"]] / (1 - 3e-3))
-    assert st[COL["F_long"]] == pytest.approx(hz[COL["F_long"]], rel=0.1)
+    assert st[COL["F_long"]] == pytest.approx(hz[COL["F_long"]], rel=0.05)
+    # the uncorrected strips (aspect ratio sqrt(B/A)) stay selectable: 5-9 % off here
+    o = _kernel(tab, z, method="strip-uncorrected", V=10.0, spin_radius=c[F["RAD"]] / (1 - xi))
+    a, b, _, _ = hertz_ellipse(c[F["KA"]], c[F["KB"]], o[COL["N_tread"]], e_star=tab.e_star)
+    assert 1.05 < o[COL["patch_half_width"]] / b < 1.15
 
 
 @pytest.fixture(scope="module")
@@ -143,7 +154,7 @@ def wide():
     return default_contact_table()
 
 
-@pytest.mark.parametrize("u_mm", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("u_mm", [0.0, 0.5, 1.0, 2.0, 3.0])
 def test_wide_patch_against_the_half_space_reference(wide, u_mm):
     tab = wide
     load, r0, u = 50e3, tab.dims.nominal_radius_m, u_mm * 1e-3
@@ -167,20 +178,26 @@ def test_wide_patch_against_the_half_space_reference(wide, u_mm):
     fx_ref = -np.sum(2 * half_len ** 2 * (1 - r / r0) * 5e-4) * 3 * tab.shear_modulus * c11 / (8 * a_eq)
     z = _seat(tab, load, y=u)
     hz, st = _kernel(tab, z, y=u), _kernel(tab, z, y=u, method="strip")
-    assert 2 * st[COL["patch_half_width"]] == pytest.approx(width, rel=0.2)
-    assert st[COL["patch_index"]] > 0.3  # outside the Hertz assumptions
-    if u_mm > 0:
+    assert 2 * st[COL["patch_half_width"]] == pytest.approx(width, rel=0.25 if u_mm <= 1 else 0.35)
+    if u_mm <= 1:
+        assert st[COL["patch_index"]] > 0.3  # outside the Hertz assumptions
+    else:
+        assert st[COL["patch_index"]] < 0.3  # Hertz holds (its F_x within 8 % here)
+    if 0 < u_mm <= 1:
         assert 2 * hz[COL["patch_half_width"]] < 0.4 * width  # the Hertz ellipse: a third of the width
     err_strip, err_hertz = abs(st[COL["F_long"]] - fx_ref), abs(hz[COL["F_long"]] - fx_ref)
     if u_mm < 1:
         assert err_strip < err_hertz / 3
+    elif u_mm == 1:
+        assert st[COL["F_long"]] == pytest.approx(fx_ref, rel=0.22)
     else:
-        assert st[COL["F_long"]] == pytest.approx(fx_ref, rel=0.25)
+        assert st[COL["F_long"]] == pytest.approx(fx_ref, rel=0.07)
 
 
 def test_method_is_checked():
     with pytest.raises(InputError, match="ContactOptions.method"):
         ContactOptions(method="kik")
+    assert ContactOptions(method="strip-uncorrected").vector()[8] == 2.0
 
 
 def test_strip_method_runs_a_free_wheelset(wide):

@@ -180,7 +180,9 @@ class ContactOptions:
         coordinate (the axle-plane approximation, exact without yaw)
     method : "hertz" (default, fast): one Hertz ellipse per patch at its minimum-gap point;
         "strip": the non-elliptic patch of the interpenetration region (strip method, see
-        the module docstring), for wide or conformal patches
+        :mod:`railflex.track.strip_contact`), for wide or conformal patches, corrected to give
+        the Hertz ellipse on a quadratic gap; "strip-uncorrected": the strips without that
+        correction (a/b = sqrt(B/A) on a quadratic gap)
     normal : "explicit" (default): the forces evaluated once at the step's start; "substep":
         within each time step the contact forces of a wheelset are sub-stepped with the
         wheelset's own motion (see the module docstring, "Time step"; needs the step and the
@@ -209,8 +211,9 @@ class ContactOptions:
             raise InputError(f"ContactOptions.v_min_m_s: expected > 0 m/s, got {self.v_min_m_s}")
         if self.saturation not in ("polach", "fastsim", "none"):
             raise InputError(f"ContactOptions.saturation: expected 'polach', 'fastsim' or 'none', got {self.saturation!r}")
-        if self.method not in ("hertz", "strip"):
-            raise InputError(f"ContactOptions.method: expected 'hertz' or 'strip', got {self.method!r}")
+        if self.method not in ("hertz", "strip", "strip-uncorrected"):
+            raise InputError(f"ContactOptions.method: expected 'hertz', 'strip' or 'strip-uncorrected', got "
+                             f"{self.method!r}")
         if self.normal not in ("substep", "explicit"):
             raise InputError(f"ContactOptions.normal: expected 'substep' or 'explicit', got {self.normal!r}")
         if not (0.0 < self.substep_omega_h <= 2.0):
@@ -223,7 +226,7 @@ class ContactOptions:
         return np.array([self.friction, self.v_min_m_s, self.normal_damping, self.polach_ka,
                          self.polach_ks, {"none": 0.0, "polach": 1.0, "fastsim": 2.0}[self.saturation],
                          self.max_penetration_m, 1.0 if self.lead else 0.0,
-                         1.0 if self.method == "strip" else 0.0, theta, float(timestep),
+                         {"hertz": 0.0, "strip": 1.0, "strip-uncorrected": 2.0}[self.method], theta, float(timestep),
                          float(gravity[0]), float(gravity[1]), float(gravity[2])])
 
 

@@ -310,6 +310,7 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
 
 
 _MAXP = 4  # patches per wheelset: tread and flange of each wheel
+_STRIP_ITER = 8  # fixed-point iterations of the strip method's effective curvature
 @numba.njit(cache=True)
 def _rotvec(a, b, c, r):
     """Rotation matrix (row-major, 9) of the rotation vector (a, b, c) (Rodrigues)."""
@@ -346,6 +347,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     mu, vmin, dn, ka, ks, sat, maxpen, lead = (sett[0], sett[1], sett[2], sett[3], sett[4], sett[5], sett[6],
                                                sett[7])
     strip = sett[8] > 0.5 and strips.shape[3] >= 3
+    scorr = sett[8] < 1.5  # 1: strip with the Hertz correction, 2: without
     sdy = tpar[9]
     o = work[0]
     t = work[1]
@@ -520,8 +522,9 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                 # non-elliptic patch: strips of the interpenetration region, FASTSIM on each
                 _strip_lookup(tab, strips, p0, dp, psi0, dpsi, pf, psi, patch, sbuf)
                 om = (wx * ey0 + wy * ey1 + wz * ey2) / vref
+                corr = scorr and vals[_KA] > 0.0 and vals[_KB] > 0.0 and ccoef.shape[1] >= 7
                 _strip_patch(sbuf, sdy, dv, bb, rad, gam, nforce, xi_x, xi_y, spin, om, mu, gmod, tpar[10],
-                             ccoef, sat < 0.5 or mu <= 0.0, sres)
+                             vals[_KA], vals[_KB], corr, ccoef, sat < 0.5 or mu <= 0.0, sres)
                 fx, fy, fnorm = sres[0], sres[1], sres[2]
                 rx += sres[3] * ey_0
                 ry += sres[3] * ey_1
@@ -602,16 +605,18 @@ def _strip_lookup(tab, strips, p0, dp, psi0, dpsi, p, psi, patch, buf):
 
 
 @numba.njit(cache=True)
-def _strip_patch(buf, sdy, dv, b_hertz, rad, gam_c, nforce, xi_x, xi_y, spin, om, mu, gmod, e_star, ccoef,
-                 linear, res):
+def _strip_patch(buf, sdy, dv, b_hertz, rad, gam_c, nforce, xi_x, xi_y, spin, om, mu, gmod, e_star, ka_c, kb_c,
+                 corr, ccoef, linear, res):
     """Strip method on one patch (see the module docstring).
 
     buf: the patch's strips (vertical gap above G0, radius - RAD, contact angle; n each) on
     the offsets -n//2 .. n//2 times ``sdy`` (rail frame); dv: vertical penetration (m, the
     upper bound of the gap level); b_hertz: the Hertz half width (m, for the index); nforce:
     the patch's normal force (N); xi_x, xi_y, spin: creepages at the contact point; om: wheel
-    spin / rolling speed (1/m); e_star: E* (Pa). res <- (F_x, F_y, F_n (contact frame of the
-    contact point, N), load centroid along e_y (m), Hertz index, half width (m))."""
+    spin / rolling speed (1/m); e_star: E* (Pa); ka_c, kb_c: the table's Hertz curvatures at
+    the contact point (1/m); corr: the Hertz correction of the strips
+    (:mod:`railflex.track.strip_contact`; ccoef columns 4-6). res <- (F_x, F_y, F_n (contact
+    frame of the contact point, N), load centroid along e_y (m), Hertz index, half width (m))."""
     ns = buf.shape[0] // 3
     mid = ns // 2
     cgc = np.cos(gam_c)
@@ -619,35 +624,61 @@ def _strip_patch(buf, sdy, dv, b_hertz, rad, gam_c, nforce, xi_x, xi_y, spin, om
         res[k] = 0.0
     if nforce <= 0.0 or dv <= 0.0:
         return
-    # the gap level glim that bounds the patch: each strip a plane-strain (Hertz line) contact
-    # of half-length a_k, a_k^2 = 2 r_k (glim - g_k), load 2 E* (glim - g_k) w_k per strip
-    # (exact for a circular Hertz contact), the strips' loads summing to the patch's N
-    estar = e_star
-    # the strips' load sum L(g) = 2 E* sum_k (g - g_k)^+ w_k is convex, increasing and piecewise
-    # linear: Newton's iteration from above reaches its root in a few steps
-    glim = dv * cgc
-    for _ in range(60):
-        load = 0.0
-        slope = 0.0
+    # the gap level glim that bounds the patch: each strip a line contact of half-length
+    # a_k = kap sqrt(2 r_k (glim - g_k) / cos(gamma)) and load c (glim - g_k) w_k, the strips'
+    # loads summing to the patch's N. c = 2 E*, kap = 1 (method "strip-uncorrected") is exact
+    # for a circular Hertz contact only: a quadratic gap A x^2 + B y^2 gives the interpenetration
+    # ratio a/b = sqrt(B/A), not Hertz's. Corrected (ANALYN's idea, Sichani, Enblom & Berg,
+    # Vehicle System Dynamics 52, 2014: correct the interpenetration patch so that an elliptic
+    # gap gives Hertz's semi-axes): c = 2 E* c_H(B/A), kap = (a/b)_H(B/A) / sqrt(B/A) from
+    # Hertz's solution (ccoef columns 4-6), with B the patch's own effective lateral curvature
+    # B = glim / b_e^2, b_e = 3 sum_k (glim - g_k) w_k / (4 glim) (= B exactly for a quadratic
+    # gap), found by a fixed-point iteration from the table's curvature at the contact point
+    kap = 1.0
+    cload = 2.0 * e_star
+    beff = kb_c
+    for _ in range(_STRIP_ITER if corr else 1):
+        if corr:
+            lr = np.log(max(beff, 1e-12) / ka_c)
+            kap = np.interp(lr, ccoef[:, 4], ccoef[:, 5])
+            cload = 2.0 * e_star * np.interp(lr, ccoef[:, 4], ccoef[:, 6])
+        # the strips' load sum L(g) = c sum_k (g - g_k)^+ w_k is convex, increasing and piecewise
+        # linear: Newton's iteration from above reaches its root in a few steps
+        glim = dv * cgc
+        for _ in range(60):
+            load = 0.0
+            slope = 0.0
+            for k in range(ns):
+                d = glim - buf[k] * cgc
+                if d > 0.0:
+                    w_k = sdy / np.cos(buf[2 * ns + k])
+                    load += d * w_k
+                    slope += w_k
+            if slope <= 0.0:
+                break
+            step = (cload * load - nforce) / (cload * slope)
+            glim -= step
+            if abs(step) <= 1e-12 * max(glim, 1e-9):
+                break
+        if not corr or glim <= 0.0:
+            break
+        area = 0.0
         for k in range(ns):
             d = glim - buf[k] * cgc
             if d > 0.0:
-                w_k = sdy / np.cos(buf[2 * ns + k])
-                load += d * w_k
-                slope += w_k
-        if slope <= 0.0:
+                area += d * sdy / np.cos(buf[2 * ns + k])
+        b_e = 0.75 * area / glim
+        bnew = glim / (b_e * b_e)
+        if abs(bnew / beff - 1.0) < 1e-4:
             break
-        step = (2.0 * e_star * load - nforce) / (2.0 * e_star * slope)
-        glim -= step
-        if abs(step) <= 1e-12 * max(glim, 1e-9):
-            break
+        beff = bnew
     s_aw = 0.0
     a_eq = 0.0
     width = 0.0
     for k in range(ns):
         d = glim - buf[k] * cgc
         if d > 0.0:
-            a2 = 2.0 * (rad + buf[ns + k]) * d / cgc
+            a2 = 2.0 * kap * kap * (rad + buf[ns + k]) * d / cgc
             w_k = sdy / np.cos(buf[2 * ns + k])
             s_aw += a2 * w_k
             if a2 > a_eq * a_eq:
@@ -673,7 +704,7 @@ def _strip_patch(buf, sdy, dv, b_hertz, rad, gam_c, nforce, xi_x, xi_y, spin, om
         d = glim - buf[k] * cgc
         if d <= 0.0:
             continue
-        a2 = 2.0 * (rad + buf[ns + k]) * d / cgc
+        a2 = 2.0 * kap * kap * (rad + buf[ns + k]) * d / cgc
         a_k = np.sqrt(a2)
         gk = buf[2 * ns + k]
         w_k = sdy / np.cos(gk)
