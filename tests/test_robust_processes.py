@@ -14,7 +14,7 @@ import psutil
 import pytest
 
 from railflex.errors import ConfigError
-from railflex.tuning.sweep import run_sweep
+from railflex.tuning.sweep import DASK_CONNECT_TIMEOUT_S, run_sweep
 
 ENV = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
 RAILFLEX = [sys.executable, "-m", "railflex"]
@@ -53,7 +53,7 @@ def test_ctrl_c_during_a_run_prints_one_line_and_leaves_no_finished_result(tmp_p
         if proc.poll() is None:
             proc.kill()
     lines = err.strip().splitlines()
-    assert proc.returncode == 130
+    assert proc.returncode == 130, err[-3000:]
     assert len(lines) == 1 and "Traceback" not in err, err
     assert lines[0].startswith("interrupted at t = ") and f"partial results in {out}, not marked complete" in lines[0]
     assert not (out / "COMPLETE").exists() and not (out / "metrics.json").exists()
@@ -77,7 +77,7 @@ def test_an_interrupt_while_writing_leaves_no_metrics(tmp_path, monkeypatch):
 
 _SWEEP = """
 import sys
-from railflex.tuning.sweep import run_sweep
+from railflex.tuning.sweep import DASK_CONNECT_TIMEOUT_S, run_sweep
 if __name__ == "__main__":  # spawned workers import this file too
     run_sweep("carbody-alone", {"seed": ["1", "2"]}, out_dir=sys.argv[1], workers=2,
               overrides=["duration=300", "settle=0.1", 'cases=["bending"]', 'variants=["uncontrolled"]'])
@@ -116,10 +116,11 @@ def test_a_killed_sweep_parent_leaves_no_worker(tmp_path, sig):
 @pytest.mark.parametrize("address", ["localhost:8786", "tcp://127.0.0.1", "tcp://host:99999", "http://x:1",
                                      "missing-scheduler.json"])
 def test_malformed_dask_address_fails_at_once_without_a_folder(tmp_path, address):
+    pytest.importorskip("distributed")  # imported before the clock starts (slow on a loaded machine)
     t0 = time.monotonic()
     with pytest.raises(ConfigError, match="address"):
         run_sweep("bounce", {"duration": ["1"]}, out_dir=tmp_path / "s", address=address)
-    assert time.monotonic() - t0 < 3.0
+    assert time.monotonic() - t0 < DASK_CONNECT_TIMEOUT_S  # refused before any connection attempt
     assert not (tmp_path / "s").exists()
 
 
