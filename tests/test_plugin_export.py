@@ -67,9 +67,9 @@ def rel(a, b):
     return float(np.abs(a - b).max() / np.abs(b).max())
 
 
-def check_against_reference(child, ref, nm):
+def check_against_reference(child, ref, nm, *, min_floor_acc=0.05):
     fa = ref.floor_acc.reshape(ref.floor_acc.shape[0], -1)
-    assert np.abs(fa).max() > 0.05  # the floor really moves
+    assert np.abs(fa).max() > min_floor_acc  # the floor really moves
     assert rel(child["qpos"], ref.qpos) < 1e-12
     assert rel(child["acc"], fa) < 1e-9
     # the same run again after mj_resetDataKeyframe, and per mjData in a threaded batch
@@ -109,6 +109,19 @@ def test_exported_metro_vehicle_on_the_wheel_rail_contact(tmp_path):
     nm = native_simulation(sim, T, controller=make_controller(cfg, design, "observer", "regular", vehicle))
     ex = plugin_export.export_mjcf(nm, tmp_path / "metro")
     check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nm)
+
+
+def test_exported_metro_curve_at_1_ms_with_the_substepped_contact(tmp_path):
+    """metro-curve at 1 ms (the wheel-rail contact sub-stepped inside the step, its wheelset
+    velocities kept in the element's state): exported through scenario_native as the CLI does.
+    Measured: qpos 1.2e-15, floor accelerations 1.2e-10 relative."""
+    from railflex.scenarios.native_case import scenario_native
+
+    nc = scenario_native("metro-curve", overrides=["timestep=0.001", "output_rate_hz=500"], duration=0.3)
+    prep = nc.prepared
+    ex = plugin_export.export_mjcf(nc.native, tmp_path / "mc")
+    ref = prep.simulation.run(prep.duration, **dict(prep.inputs))
+    check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nc.native, min_floor_acc=0.01)
 
 
 def test_export_needs_a_compiler_and_says_so(beam, tmp_path, monkeypatch):
