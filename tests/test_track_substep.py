@@ -51,7 +51,7 @@ def test_substep_lands_mujoco_on_the_substepped_pose():
         mujoco.mj_step(rig.model, d)
         for k, dof in enumerate(contact._dofs):
             np.testing.assert_allclose(d.qvel[dof:dof + 6], chord[k], rtol=1e-12, atol=1e-12)
-    assert np.all(contact._hidden[:, 0] == 1.0)
+    assert np.all(contact._hidden[:, 0] >= 1.0)  # the sub-step count
     # the static force (equilibrium, linearisation) is the explicit one
     with contact.static_context():
         assert contact._sett[9] == 0.0
@@ -110,3 +110,27 @@ def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
     worst = max(abs(yq_exp[n] / yq_ref[n] - 1.0) for n in yq_ref)
     assert worst > 0.02
     assert max(abs(wk_exp[n] / wk_ref[n] - 1.0) for n in wk_ref) > 0.015
+
+
+def test_substepped_contact_in_compiled_loop_equals_python_loop():
+    # metro-curve at 1 ms (sub-stepped contact) over its first 0.5 s: the compiled run loop
+    # (the kernel's C entry and its context) against the Python loop calling apply()
+    from railflex.mjcf.simulate import Simulation
+    from railflex.scenarios import metro_curve
+    from railflex.scenarios.metro_common import build_design
+    from railflex.track import WHEEL_OUTPUTS
+
+    cfg = metro_curve.MetroCurveConfig(timestep=1e-3, output_rate_hz=500.0, cases=("regular",),
+                                       variants=("uncontrolled",))
+    vehicle, sim, _ = metro_curve.rolling_simulation(cfg, build_design(cfg.control))
+    contact = sim.force_elements[0]
+    assert contact.settings.normal == "substep"
+    reference = Simulation(vehicle, force_elements=[contact], compiled_elements=False)  # binds the contact again
+    fast = sim.run(0.5, record_every=1)
+    assert sim._element_kernels() is not None
+    slow = reference.run(0.5, record_every=1)
+    w = fast.extra["wr.wheels"]
+    assert np.ptp(w[:, WHEEL_OUTPUTS.index("Q")::len(WHEEL_OUTPUTS)]) > 1e4  # dynamic wheel loads
+    np.testing.assert_allclose(fast.qpos, slow.qpos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(w, slow.extra["wr.wheels"], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(fast.floor_acc, slow.floor_acc, rtol=1e-9, atol=1e-9)

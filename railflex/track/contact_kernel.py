@@ -192,7 +192,8 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
     :mod:`railflex.track.contact`). sett[9]: sub-stepped contact, omega h_sub of the sub-steps
     (0: explicit), sett[10]: the step h (s), sett[11:14]: gravity; wmass (nw, 19): mass, the
     3x3 body-frame inertia and its inverse of each wheelset; hidden (nw, 13): each wheelset's
-    sub-stepping state (valid, the sub-steps' end velocity, the chord velocity given to MuJoCo)."""
+    sub-stepping state (the last step's sub-step count, 0: none; the sub-steps' end velocity;
+    the chord velocity given to MuJoCo)."""
     wh = 0.0
     hstep = 0.0
     nw = body_ids.shape[0]
@@ -291,7 +292,7 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
             isub += 1
         # the force that makes MuJoCo's step land on the sub-stepped pose: its new velocity is
         # the chord dx / h, M (dx / h - u) / h = F_o + F
-        hidden[iw, 0] = 1.0
+        hidden[iw, 0] = ns
         for k in range(6):
             hidden[iw, 1 + k] = v[k]
             hidden[iw, 7 + k] = dx[k] / hstep
