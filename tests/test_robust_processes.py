@@ -38,6 +38,13 @@ def test_ctrl_c_during_a_run_prints_one_line_and_leaves_no_finished_result(tmp_p
     # 600 s at a 0.1 ms step: on an idle machine the 300 s run at 0.25 ms ended (at over 40x
     # real time) before the interrupt came
     long_run = ["--set", "duration=600", "--set", "timestep=0.0001", *sum((["--set", s] for s in SHORT), [])]
+    # a short run of the same configuration first: numba's disk cache is then warm, so the
+    # interrupt below lands in the time simulation, not in compiling (seen: a KeyboardInterrupt
+    # inside numba's compiler after a source change had invalidated the cache)
+    warm = subprocess.run(RAILFLEX + ["run", "carbody-alone", *long_run, "--set", "duration=0.2", "--no-recording",
+                                      "--no-figures", "--out", str(tmp_path / "warm")],
+                          env=ENV, capture_output=True, text=True, timeout=600)
+    assert warm.returncode == 0, warm.stderr[-2000:]
     # SIGINT to its default in the child: a test runner started in the background (a CI job,
     # `cmd &` in a script) hands SIGINT down as ignored, and Python then keeps ignoring it
     proc = subprocess.Popen(RAILFLEX + ["run", "carbody-alone", *long_run,
