@@ -88,6 +88,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from railflex.carbody._blas import blas_threads
 from railflex.errors import ModelError
 from railflex.flexbody.library import build_body
 from railflex.mjcf.build import BuildOptions
@@ -452,6 +453,44 @@ def run_bench(*, quick: bool = False, exudyn: bool = True, log=None) -> dict:
     """All benchmarks (``quick``: shorter runs, no sweep); see the module docstring."""
     say = log or (lambda msg: None)
     details: dict = {}
+    with blas_threads(1):  # idle OpenBLAS threads spin after a BLAS call and count in the CPU times
+        _simulation_benches(details, quick, say)
+    say("FE pipeline ...")
+    fe = fe_pipeline_seconds()
+    if not quick:
+        say("FE pipeline of the metro car body ...")
+        details["fe_pipeline_metro_s"] = fe_pipeline_seconds("metro-carbody")
+    speed = None
+    if not quick:
+        say("sweep on 1 and 2 workers ...")
+        details["sweep"] = sweep_speedup()
+        speed = details["sweep"]["speedup"]
+    ex_ratio, ex_acc = None, {}
+    if exudyn:
+        from railflex.tuning.exudyn_compare import compare  # optional extra `bench` (exudyn)
+
+        say("Exudyn side-by-side ...")
+        with blas_threads(1):
+            cmp = compare()
+        details["exudyn"] = cmp
+        ex_ratio, ex_acc = cmp.get("speed_ratio"), cmp.get("accuracy", {})
+    else:
+        details["exudyn"] = {"available": False, "message": "skipped (--no-exudyn)"}
+    return {
+        "beam_vehicle_rtf": float(details["beam_vehicle"]["rtf"]),
+        "metro_vehicle_rtf": float(details["metro_vehicle"]["rtf"]),
+        "fe_pipeline_s": float(fe),
+        "sweep_speedup_2_workers": None if speed is None else float(speed),
+        "exudyn_speed_ratio": ex_ratio,
+        "exudyn_accuracy": ex_acc,
+        "native_step_rtf": float(details["native_step"]["beam_vehicle"]["native_step_rtf"]),
+        "rollout_speedup_2_threads": float(details["rollout"]["speedup_2_threads"]),
+        "details": details,
+    }
+
+
+def _simulation_benches(details: dict, quick: bool, say) -> None:
+    """The real-time-factor, native-step, rollout and plugin benchmarks into ``details``."""
     say("beam vehicle ...")
     details["beam_vehicle"] = beam_vehicle_rtf(2.0 if quick else 5.0)
     say("metro vehicle (kinematic track) ...")
@@ -473,34 +512,3 @@ def run_bench(*, quick: bool = False, exudyn: bool = True, log=None) -> dict:
     if not quick:
         say("metro cost breakdown ...")
         details["metro_breakdown"] = metro_cost_breakdown()
-    say("FE pipeline ...")
-    fe = fe_pipeline_seconds()
-    if not quick:
-        say("FE pipeline of the metro car body ...")
-        details["fe_pipeline_metro_s"] = fe_pipeline_seconds("metro-carbody")
-    speed = None
-    if not quick:
-        say("sweep on 1 and 2 workers ...")
-        details["sweep"] = sweep_speedup()
-        speed = details["sweep"]["speedup"]
-    ex_ratio, ex_acc = None, {}
-    if exudyn:
-        from railflex.tuning.exudyn_compare import compare  # optional extra `bench` (exudyn)
-
-        say("Exudyn side-by-side ...")
-        cmp = compare()
-        details["exudyn"] = cmp
-        ex_ratio, ex_acc = cmp.get("speed_ratio"), cmp.get("accuracy", {})
-    else:
-        details["exudyn"] = {"available": False, "message": "skipped (--no-exudyn)"}
-    return {
-        "beam_vehicle_rtf": float(details["beam_vehicle"]["rtf"]),
-        "metro_vehicle_rtf": float(details["metro_vehicle"]["rtf"]),
-        "fe_pipeline_s": float(fe),
-        "sweep_speedup_2_workers": None if speed is None else float(speed),
-        "exudyn_speed_ratio": ex_ratio,
-        "exudyn_accuracy": ex_acc,
-        "native_step_rtf": float(details["native_step"]["beam_vehicle"]["native_step_rtf"]),
-        "rollout_speedup_2_threads": float(details["rollout"]["speedup_2_threads"]),
-        "details": details,
-    }
