@@ -74,3 +74,42 @@ def test_run_refuses_a_foreign_out_folder(tmp_path, capsys):
     assert main(["run", "bounce", "--set", "duration=3", "--out", str(tmp_path), "--no-recording"]) == 2
     assert "not a railflex results folder" in capsys.readouterr().err
     assert (tmp_path / "thesis.tex").read_text() == "keep me"
+
+
+def _numbers(tree, prefix=""):
+    """{path: float} of every number in a metrics tree (without the run identity)."""
+    out = {}
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            if prefix == "" and k == "run":
+                continue
+            out.update(_numbers(v, f"{prefix}/{k}"))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            out.update(_numbers(v, f"{prefix}/{i}"))
+    elif isinstance(tree, (int, float)) and not isinstance(tree, bool):
+        out[prefix] = float(tree)
+    return out
+
+
+def test_run_engine_native_gives_the_reference_metrics_and_says_so(tmp_path, capsys):
+    args = ["run", "carbody-alone", "--set", "duration=1.0", "--set", "settle=0.2", "--set", 'cases=["bending"]',
+            "--json", "--no-recording", "--no-figures"]
+    runs = {}
+    for engine in ("reference", "native"):
+        assert main([*args, "--out", str(tmp_path / engine), "--engine", engine]) == 0
+        runs[engine] = json.loads(capsys.readouterr().out)
+        assert runs[engine]["run"]["engine"] == engine
+    ref, nat = _numbers(runs["reference"]), _numbers(runs["native"])
+    assert ref.keys() == nat.keys() and len(ref) > 20
+    scale = max(abs(v) for v in ref.values())
+    for k, v in ref.items():
+        assert abs(nat[k] - v) <= 1e-9 * max(abs(v), 1e-6 * scale), k
+
+
+def test_run_engine_refused_before_any_folder_is_made(tmp_path, capsys):
+    assert main(["run", "bounce", "--engine", "native", "--out", str(tmp_path / "b")]) == 2
+    assert "reference loop only" in capsys.readouterr().err
+    assert main(["run", "bounce", "--engine", "fast", "--out", str(tmp_path / "c")]) == 2
+    assert "engine" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()

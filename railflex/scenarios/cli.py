@@ -51,6 +51,9 @@ def register(subparsers) -> None:
                         "for the first case; sized for a person to look at) or 'full' (every sample and channel, "
                         "3D over the whole run; several times larger)")
     p.add_argument("--no-figures", action="store_true", help="do not write figures and report.md")
+    p.add_argument("--engine", default="reference", metavar="NAME",
+                   help="reference (default: the compiled run loop) or native (every railflex force inside "
+                        "MuJoCo's mj_step; same results to round-off; beam-vehicle, carbody-alone, metro-straight, metro-curve)")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bars on stderr (default: when stderr is a terminal)")
     p.set_defaults(func=_cmd_run)
@@ -120,7 +123,7 @@ def _cmd_run(args) -> int:
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     try:
         result, folder = run_scenario(args.name, cfg, out_dir=out, recording=_recording_choice(args),
-                                      figures=not args.no_figures, progress=progress)
+                                      figures=not args.no_figures, progress=progress, engine=args.engine)
     except SimulationError as exc:
         print(f"railflex run: error: {exc}; details in {out / 'failed.json'}", file=sys.stderr)
         return exc.exit_code

@@ -73,7 +73,7 @@ def run_scenario(
 
     ``cfg`` (a config dataclass) takes precedence over ``config_path``; overrides apply to
     either. Returns ``(result, folder or None)``; ``result.metrics["run"]`` is the run identity
-    (:func:`railflex.scenarios.identity.run_identity`). ``engine``: "reference" (the compiled
+    (:func:`railflex.scenarios.identity.run_identity`, plus the ``engine``). ``engine``: "reference" (the compiled
     run loop) or "native" (plain ``mj_step`` with railflex's forces inside it,
     :func:`railflex.scenarios.pipeline.run_prepared`; for scenarios whose ``run`` takes it).
     """
@@ -86,24 +86,24 @@ def run_scenario(
             raise ConfigError(f"config: expected {entry.config_type().__name__} for '{name}', got {type(cfg).__name__}")
         if overrides:
             cfg = apply_overrides(cfg, overrides)
+    run = entry.run_function()
+    kwargs = {}
+    if engine != "reference":  # checked before the results folder is touched
+        if "engine" not in inspect.signature(run).parameters:
+            raise ConfigError(f"engine: scenario '{name}' runs on the reference loop only, got '{engine}'")
+        kwargs["engine"] = engine
     if out_dir is not None:
         from railflex.scenarios.results import start_results
 
         # before the run: never lose a long run to a bad --out, never leave an old result in place
         start_results(out_dir)
-    run = entry.run_function()
-    kwargs = {}
-    if engine != "reference":
-        if "engine" not in inspect.signature(run).parameters:
-            raise ConfigError(f"engine: scenario '{name}' runs on the reference loop only, got '{engine}'")
-        kwargs["engine"] = engine
     t0 = time.perf_counter()
     try:
         result = run(cfg, progress=progress, **kwargs)
         elapsed = time.perf_counter() - t0
         if not isinstance(result, Result):
             raise ConfigError(f"scenario '{name}': run() returned {type(result).__name__}, expected Result")
-        result = replace(result, metrics={**result.metrics, "run": run_identity(name, cfg)})
+        result = replace(result, metrics={**result.metrics, "run": {**run_identity(name, cfg), "engine": engine}})
         folder = None
         if out_dir is not None:
             from railflex.scenarios.results import write_results
