@@ -193,3 +193,28 @@ def test_cli_names_the_scenarios_it_can_export(capsys):
 
     assert main(["export", "metro-curve-not-a-scenario", "--format", "mjcf", "--out", "x"]) == 2
     assert "carbody-alone" in capsys.readouterr().err
+
+
+def test_exported_model_warns_once_when_run_past_its_tabulated_inputs(beam, tmp_path):
+    v, trk, make = beam
+    nm = native_model(v, duration=0.02, track_input=trk, controller=make())
+    ex = plugin_export.export_mjcf(nm, tmp_path / "short")
+    child = (
+        "import sys, mujoco\n"
+        "mujoco.mj_loadPluginLibrary(sys.argv[1])\n"
+        "m = mujoco.MjModel.from_xml_path(sys.argv[2])\n"
+        "d = mujoco.MjData(m)\n"
+        "mujoco.mj_resetDataKeyframe(m, d, 0)\n"
+        "for _ in range(60):\n"
+        "    mujoco.mj_step(m, d)\n"
+        "print(int(d.userdata[int(sys.argv[3])]))\n"
+    )
+    flags_at = json.loads(ex.manifest.read_text())["flags"]["where"]
+    index = int(flags_at.split("[")[1].rstrip("]"))
+    res = subprocess.run([sys.executable, "-c", child, str(ex.library), str(ex.xml), str(index)],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    flags = int(res.stdout.strip().splitlines()[-1])
+    assert flags & 1  # past the 21 tabulated steps: the last track-input row held
+    said = res.stdout + res.stderr
+    assert said.count("railflex plugin: run flags") == 1, said[-2000:]

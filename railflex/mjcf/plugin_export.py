@@ -257,7 +257,9 @@ def _data_file(nm, root_arrays, pipar: np.ndarray, root_ctx: np.ndarray) -> tupl
         buf[data_off + where:data_off + where + 8] = b"\0" * 8  # patched when mapped
     buf[rel_off:rel_off + rel.nbytes] = rel.tobytes()
     root_off = data_off + blob.offset[root_ctx.ctypes.data]
-    header = np.array([_MAGIC, len(buf), n_rel, rel_off, root_off, int(pipar[_P_NF]), 1, 0], np.int64)
+    # header: magic, size, relocations (count, offset), root context offset, floor points,
+    # userdata index of the run flags (the plugin warns when a flag appears), data hash (set later)
+    header = np.array([_MAGIC, len(buf), n_rel, rel_off, root_off, int(pipar[_P_NF]), _native._H_FLAGS, 0], np.int64)
     buf[:8 * _HEADER_WORDS] = header.tobytes()
     return bytes(buf), order
 

@@ -44,6 +44,7 @@ typedef struct {
   void* base;
   double last_time;
   int started;
+  int warned_flags; /* run-flag bits already reported for this mapping */
 } rf_state;
 
 static const char* const rf_attributes[] = {"data", "dir", "nfloor"};
@@ -173,6 +174,7 @@ static int rf_map(rf_state* s, const rf_state* copy_from) {
   if (rf_relocate(s) != 0) return -3;
   s->started = copy_from ? copy_from->started : 0;
   s->last_time = copy_from ? copy_from->last_time : 0.0;
+  s->warned_flags = copy_from ? copy_from->warned_flags : 0;
   return 0;
 }
 
@@ -288,6 +290,15 @@ static void rf_compute(const mjModel* m, mjData* d, int instance, int capability
     rf_kernel_error = 0;
     ((rf_passive_fn)rf_functions[0])(root, (int64_t)d);
     if (rf_kernel_error) mju_warning("railflex plugin: a compiled kernel failed at t = %g s", d->time);
+    int64_t fi = w[6]; /* the run flags (past the tabulated inputs, controller exhausted): say so once */
+    if (fi >= 0 && fi < m->nuserdata) {
+      int flags = (int)d->userdata[fi];
+      if (flags & ~s->warned_flags) {
+        mju_warning("railflex plugin: run flags %d at t = %g s (1: past the tabulated track input, the last row "
+                    "held; 2: controller calls exhausted, voltages held; manifest.json 'flags')", flags, d->time);
+        s->warned_flags |= flags;
+      }
+    }
   }
   if (capability_bit & mjPLUGIN_SENSOR) {
     for (int i = 0; i < m->nsensor; i++) {
