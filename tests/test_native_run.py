@@ -153,5 +153,10 @@ def test_native_run_result_and_input_checks():
         nr.run(0.4, controller=ctl)
     with pytest.raises(InputError, match="actuator_forces"):
         nr.run(0.4, track_input=trk, controller=ctl, actuator_forces=lambda t: np.zeros(4))
+    with pytest.raises(InputError, match="tabulates its inputs for 0.4 s"):  # the last row would be held
+        nr.run(0.5, track_input=trk, controller=ctl)
+    nr.run(0.3, track_input=trk, controller=ctl)
+    with pytest.raises(InputError, match="goes past them"):  # continued past the table
+        nr.run(0.2, track_input=trk, controller=ctl, reset=False)
     with pytest.raises(ConfigError, match="engine"):
         bv.run_case(cfg, design, "nominal", "uncontrolled", excitation={"track_input": trk}, engine="fast")

@@ -128,6 +128,10 @@ class NativeRun:
                 self._restart_controller()
         self._fresh = False
         n_steps = int(round(duration / dt))
+        k0 = int(round(float(d.time) / dt))
+        if k0 + n_steps > nm.n_steps:  # past the tabulated inputs the last row would be held: refuse
+            raise InputError(f"duration: the native model tabulates its inputs for {(nm.n_steps - 1) * dt:g} s "
+                             f"(native_model(duration=...)); a run to t = {(k0 + n_steps) * dt:g} s goes past them")
         every = int(record_every)
         nrec = (n_steps + every - 1) // every
         rec = record_arrays(v, nrec)
