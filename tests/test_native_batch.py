@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from railflex.errors import ModelError
+from railflex.errors import InputError, ModelError
 from railflex.mjcf.native import native_model
 from railflex.mjcf.native_batch import full_state, rollout_batch, step_native
 from railflex.mjcf.simulate import Simulation
@@ -67,6 +67,18 @@ def test_rollout_batch_refuses_shared_controllers(beam):
     b = native_model(sim.vehicle, duration=0.1, track_input=tracks[0], controller=ctl)
     with pytest.raises(ModelError, match="share"):
         rollout_batch([a, b], 10)
+
+
+def test_stepping_past_the_tabulated_inputs_is_refused(beam):
+    sim, tracks, _ = beam
+    nm = native_model(sim.vehicle, duration=0.1, track_input=tracks[0])  # 101 rows: steps 0..100
+    with pytest.raises(InputError, match="goes past them"):
+        rollout_batch([nm], 102)
+    d = nm.new_data()
+    step_native(nm, d, 60)
+    with pytest.raises(InputError, match="n: the native model tabulates"):
+        step_native(nm, d, 42)  # to step 102
+    step_native(nm, d, 41)  # to step 101: the last row
 
 
 @pytest.mark.benchmark

@@ -49,6 +49,7 @@ def step_native(nm: NativeModel, data: mujoco.MjData, n: int, *, record_every: i
     n, every = int(n), int(record_every)
     if n < 1 or every < 1:
         raise InputError(f"step_native: expected n >= 1 and record_every >= 1, got {n}, {record_every}")
+    _check_table(nm, int(round(float(data.time) / nm.dt)) + n, "n")
     nrec = -(-n // every)
     r_qpos = np.zeros((nrec, nm.model.nq))
     r_qvel = np.zeros((nrec, nm.model.nv))
@@ -56,6 +57,13 @@ def step_native(nm: NativeModel, data: mujoco.MjData, n: int, *, record_every: i
         _step_loop(kernel.mj_step_address(), nm.model._address, data._address, n, every, data.qpos, data.qvel,
                    r_qpos, r_qvel)
     return r_qpos, r_qvel
+
+
+def _check_table(nm: NativeModel, last_step: int, name: str) -> None:
+    """Refuse steps past the native model's tabulated inputs (the last row would be held)."""
+    if last_step > nm.n_steps:
+        raise InputError(f"{name}: the native model tabulates its inputs for {nm.n_steps - 1} steps "
+                         f"({(nm.n_steps - 1) * nm.dt:g} s); stepping to step {last_step} goes past them")
 
 
 def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -90,6 +98,8 @@ def rollout_batch(models: Sequence[NativeModel], n_steps: int, *, nthread: int =
             seen.add(id(obj))
     if int(n_steps) < 1:
         raise InputError(f"n_steps: expected >= 1, got {n_steps}")
+    for nm in models:
+        _check_table(nm, int(n_steps), "n_steps")
     nthread = max(1, int(nthread))
     datas = [mujoco.MjData(models[0].model) for _ in range(nthread)]
     init = []
