@@ -43,7 +43,9 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
 - ``native_step_rtf``: the controlled beam vehicle with every railflex force inside MuJoCo's
   own ``mj_step`` (:mod:`railflex.mjcf.native`, passive callback), stepped from compiled code,
   measured side by side with the reference loop (``details["native_step"]``: both real-time
-  factors, per-step cost of MuJoCo alone, railflex forces and controller; the same for the
+  factors, per-step cost of MuJoCo alone, railflex forces, controller and recording -- the
+  native engine with the reference loop's recording, :class:`~railflex.mjcf.native_run.NativeRun`,
+  minus the bare native step; the same for the
   controlled metro vehicle on the wheel-rail contact). Measured (3 quick runs, shared 2-core
   machine): beam 96-103x native vs 69-76x reference; metro on the contact 27-31x vs 21-24x.
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
@@ -94,6 +96,7 @@ from railflex.flexbody.library import build_body
 from railflex.mjcf.build import BuildOptions
 from railflex.mjcf.native import native_simulation
 from railflex.mjcf.native_batch import rollout_batch, step_native
+from railflex.mjcf.native_run import native_run
 from railflex.mjcf.simulate import Simulation
 from railflex.mjcf.track_excitation import track_input
 from railflex.scenarios import beam_vehicle, metro_common, metro_curve, metro_straight
@@ -305,11 +308,18 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
     for _ in range(min(n, 2000)):
         mujoco.mj_step(nm.model, d)  # no callback: MuJoCo's own work
     mj_us = (time.process_time() - c0) / min(n, 2000) * 1e6
+    rec_cpu = []
+    for _ in range(REPEATS):  # the native engine with the reference loop's recording (NativeRun)
+        nr = native_run(sim, duration, controller=controller(), **inputs)
+        _, c, _ = _cpu(nr.run, duration, controller=nr.native.controller, record_every=every, **inputs)
+        rec_cpu.append(c)
     ref, nat, pas = min(ref_cpu) / n * 1e6, min(nat_cpu) / n * 1e6, min(passive_cpu) / n * 1e6
+    rec = min(rec_cpu) / n * 1e6
     dt = float(sim.model.opt.timestep)
     return {"reference_rtf": dt / ref * 1e6, "native_step_rtf": dt / nat * 1e6, "reference_us_per_step": ref,
             "native_us_per_step": nat, "native_passive_us_per_step": pas, "mujoco_us_per_step": mj_us,
             "forces_us_per_step": pas - mj_us, "controller_us_per_step": nat - pas,
+            "native_recorded_us_per_step": rec, "recording_us_per_step": rec - nat,
             "native_model_prepare_s": min(prep), "reference_cpu_s_all": [round(c, 4) for c in ref_cpu],
             "native_cpu_s_all": [round(c, 4) for c in nat_cpu], "timestep": dt, "sim_s": duration}
 
