@@ -116,6 +116,25 @@ def test_sweep_threads_equal_the_points_one_by_one(tmp_path):
         run_sweep("bounce", {"seed": ["1"]}, out_dir=tmp_path / "d", workers=0, threads=2)
 
 
+def test_sweep_threads_on_a_process_pool_equal_the_points_one_by_one(tmp_path):
+    """--threads 2 with --workers 2: batches of two points per spawned worker, each point on the
+    native engine, equal to the same points one by one in this process."""
+    from railflex.tuning.sweep import run_sweep
+
+    fixed = ["duration=0.4", "settle=0.1", 'cases=["torsion"]', 'variants=["observer"]']
+    grid = {"seed": ["1", "2", "3", "4"]}
+    a = run_sweep("carbody-alone", grid, out_dir=tmp_path / "a", overrides=fixed, workers=2, threads=2)
+    b = run_sweep("carbody-alone", grid, out_dir=tmp_path / "b", overrides=fixed, workers=0)
+    assert a["counts"]["ok"] == b["counts"]["ok"] == 4
+    for ra, rb in zip(a["points"], b["points"]):
+        sa = json.loads((Path(ra["folder"]) / "status.json").read_text())
+        sb = json.loads((Path(rb["folder"]) / "status.json").read_text())
+        assert sa["engine"] == "native"
+        ma, mb = sa["metrics"], sb["metrics"]
+        ma.pop("run"), mb.pop("run")
+        assert _close(ma, mb, 1e-9)
+
+
 def test_run_threads_leaves_the_global_handlers_as_it_found_them():
     from railflex.errors import InputError
     from railflex.mjcf.native_run import run_threads
