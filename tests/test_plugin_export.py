@@ -133,6 +133,21 @@ def test_export_needs_a_compiler_and_says_so(beam, tmp_path, monkeypatch):
         plugin_export.export_mjcf(nm, tmp_path / "x")
 
 
+def test_bad_export_arguments_are_refused_before_anything_is_written(beam, tmp_path):
+    from railflex.errors import InputError
+
+    v, trk, _ = beam
+    nm = native_model(v, duration=0.01, track_input=trk)
+    with pytest.raises(InputError, match="cpu: expected 'host' or an LLVM CPU name"):
+        plugin_export.export_mjcf(nm, tmp_path / "a", cpu="no-such-cpu")
+    with pytest.raises(InputError, match="name: expected a plain file name"):
+        plugin_export.export_mjcf(nm, tmp_path / "b", name="../vehicle")
+    (tmp_path / "c").write_text("a file")
+    with pytest.raises(InputError, match="--out: expected a folder"):
+        plugin_export.export_mjcf(nm, tmp_path / "c")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
 def test_unrelocatable_address_is_refused():
     arrays = {}
     a = np.zeros(4)
@@ -141,10 +156,10 @@ def test_unrelocatable_address_is_refused():
         arrays[x.ctypes.data] = x
     blob = plugin_export._Blob(arrays)
     with pytest.raises(ModelError, match="looks like an address"):
-        plugin_export._relocations(blob, {}, {}, {})
+        plugin_export._relocations(blob, {}, {})
     ints[1] = a.ctypes.data + 8  # inside a known array: relocated to its offset
     blob = plugin_export._Blob(arrays)
-    plugin_export._relocations(blob, {}, {}, {})
+    plugin_export._relocations(blob, {}, {})
     assert blob.relocs == [(blob.offset[ints.ctypes.data] + 8, 0, blob.offset[a.ctypes.data] + 8)]
 
 
@@ -188,11 +203,16 @@ def test_cli_view_without_a_display_writes_a_video_or_says_what_to_set(tmp_path)
         assert "MUJOCO_GL" in res.stderr, res.stderr[-2000:]
 
 
-def test_cli_names_the_scenarios_it_can_export(capsys):
+def test_cli_names_the_scenarios_it_can_export(capsys, tmp_path):
     from railflex.cli import main
 
     assert main(["export", "metro-curve-not-a-scenario", "--format", "mjcf", "--out", "x"]) == 2
     assert "carbody-alone" in capsys.readouterr().err
+    assert main(["export", "carbody-alone", "--format", "mjcf", "--out", str(tmp_path / "x"), "--case", "nope"]) == 2
+    assert "--case: expected one of" in capsys.readouterr().err
+    assert main(["view", "beam-vehicle", "--duration", "-1"]) == 2
+    assert "--duration: expected > 0" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_exported_model_warns_once_when_run_past_its_tabulated_inputs(beam, tmp_path):

@@ -194,7 +194,7 @@ class _Blob:
         return None
 
 
-def _relocations(blob: _Blob, funcs: dict, fixed: dict[tuple[int, int], tuple[int, int]],
+def _relocations(blob: _Blob, fixed: dict[tuple[int, int], tuple[int, int]],
                  func_index: dict[int, int]) -> None:
     """Every address-valued int64 of every int64 array: known arrays (kind 0), known functions
     (kind 1); ``fixed`` {(array address, index): (kind, target)} are given (data fields)."""
@@ -226,7 +226,7 @@ def _relocations(blob: _Blob, funcs: dict, fixed: dict[tuple[int, int], tuple[in
 
 
 def _data_file(nm, root_arrays, pipar: np.ndarray, root_ctx: np.ndarray) -> tuple[bytes, list]:
-    """(bytes, function cfuncs in index order, root offset) of the data file of ``nm``."""
+    """(bytes, the cfuncs in function-index order) of the data file of ``nm``."""
     arrays: dict[int, np.ndarray] = {}
     funcs: dict[int, object] = {}
     _walk((nm.context, nm.keep, root_arrays, root_ctx), arrays, funcs)
@@ -242,7 +242,7 @@ def _data_file(nm, root_arrays, pipar: np.ndarray, root_ctx: np.ndarray) -> tupl
     fixed[(pipar.ctypes.data, _P_QVEL)] = (_REL_FIELD, DATA_FIELDS.index("qvel"))
     fixed[(pipar.ctypes.data, _P_QACC)] = (_REL_FIELD, DATA_FIELDS.index("qacc"))
     blob = _Blob(arrays)
-    _relocations(blob, funcs, fixed, func_index)
+    _relocations(blob, fixed, func_index)
     n_rel = len(blob.relocs)
     rel_off = 8 * _HEADER_WORDS
     data_off = -(-(rel_off + 32 * n_rel) // _ALIGN) * _ALIGN
@@ -315,12 +315,23 @@ def _target_machine(cpu: str = DEFAULT_CPU):
     if cpu == "host":
         name, features = llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
     else:
-        name, features = cpu, ""
+        name, features = str(cpu), ""
+    # LLVM only prints "'NAME' is not a recognized processor" on stderr and goes on with a
+    # generic CPU: read its stderr to turn that into an error
+    read_end, write_end = os.pipe()
+    saved = os.dup(2)
     try:
-        return target.create_target_machine(cpu=name, features=features, opt=3, reloc="pic", codemodel="default")
-    except RuntimeError as exc:
-        raise InputError(f"cpu: expected 'host' or an LLVM CPU name such as x86-64-v2/x86-64-v3, got {cpu!r} "
-                         f"({exc})") from None
+        os.dup2(write_end, 2)
+        tm = target.create_target_machine(cpu=name, features=features, opt=3, reloc="pic", codemodel="default")
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(write_end)
+    with os.fdopen(read_end, "rb") as said:
+        text = said.read().decode(errors="replace")
+    if "not a recognized processor" in text:
+        raise InputError(f"cpu: expected 'host' or an LLVM CPU name such as x86-64-v2/x86-64-v3, got {cpu!r}")
+    return tm
 
 
 def _compiler() -> str:
@@ -503,10 +514,10 @@ def export_mjcf(nm, out_dir, *, name: str = "vehicle", cpu: str = DEFAULT_CPU) -
         raise InputError(f"--out: expected a folder, {out.name} is a file")
     if not str(name).replace("-", "_").isidentifier():
         raise InputError(f"name: expected a plain file name, got {name!r}")
+    tm = _target_machine(cpu)  # checks cpu before anything is written
     out.mkdir(parents=True, exist_ok=True)
     v = nm.vehicle
-    d = nm.new_data()  # initial states of the force elements and the controller
-    del d
+    nm.new_data()  # resets the force elements and the controller to their initial states
     nf = len(v.floor_points)
     pipar = np.zeros(_N_PIPAR, np.int64)
     pipar[[_P_NQ, _P_NV, _P_NF, _P_CBQ, _P_CBD]] = nm.model.nq, nm.model.nv, nf, v.cb_qadr, v.cb_dadr
@@ -515,7 +526,6 @@ def export_mjcf(nm, out_dir, *, name: str = "vehicle", cpu: str = DEFAULT_CPU) -
                    np.ascontiguousarray(v.fp_r, float), np.ascontiguousarray(v.fp_phi, float), np.zeros((3, 3)),
                    np.zeros((8, 3)), np.zeros((max(nf, 1), 3)), np.zeros((max(nf, 1), 3))]
     root_ctx = pack_arrays(*root_arrays)
-    tm = _target_machine(cpu)
     data, order = _data_file(nm, root_arrays, pipar, root_ctx)
     objects = [_object_code(f, tm) for f in order]
     h = hashlib.sha256(data)

@@ -22,9 +22,7 @@ _VIDEO_SECONDS = 5.0
 
 
 def add_case_arguments(p, *, with_case: bool = True, with_duration: bool = True) -> None:
-    """The run-selection options of ``view`` and ``export --format mjcf``."""
-    from railflex.scenarios.native_case import native_scenarios
-
+    """The run-selection options of ``view`` and ``export --format mjcf`` (a parser or group)."""
     if with_case:
         p.add_argument("--case", default=None, help="plant case (default: the scenario's first)")
     p.add_argument("--variant", default=None, choices=("uncontrolled", "full_state", "observer"),
@@ -34,7 +32,6 @@ def add_case_arguments(p, *, with_case: bool = True, with_duration: bool = True)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="configuration override (repeatable), as for 'railflex run'")
     p.add_argument("--config", dest="config_path", default=None, metavar="FILE", help="TOML replacing the shipped one")
-    p.epilog = f"scenarios: {', '.join(native_scenarios())}"
 
 
 def _native_case(args):
@@ -76,8 +73,10 @@ def export_mjcf_command(args: argparse.Namespace) -> int:
 
 
 def register(subparsers) -> None:
+    from railflex.scenarios.native_case import native_scenarios
+
     v = subparsers.add_parser("view", help="a scenario's run in MuJoCo's viewer (railflex forces inside mj_step)",
-                              description=cmd_view.__doc__)
+                              description=cmd_view.__doc__, epilog=f"scenarios: {', '.join(native_scenarios())}")
     v.add_argument("name", metavar="NAME", help="scenario")
     add_case_arguments(v)
     v.add_argument("--video", default=None, metavar="FILE.gif", help="write a video instead of opening the viewer")
