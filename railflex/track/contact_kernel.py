@@ -73,6 +73,24 @@ def _frame(track, ds, s, o, t, lat, nrm):
     o[2] = z + ext * t[2]
 
 
+@numba.njit(cache=True, inline="always")
+def _grid_cell(x, x0, dx, n):
+    """(cell index, weight in the cell, beyond the grid) of ``x`` on ``n`` >= 2 nodes
+    ``x0 + k dx``; beyond the grid ``x`` is clamped to its end."""
+    f = (x - x0) / dx
+    beyond = False
+    if f < 0.0:
+        f = 0.0
+        beyond = True
+    elif f > n - 1:
+        f = n - 1.0
+        beyond = True
+    i = int(f)
+    if i > n - 2:
+        i = n - 2
+    return i, f - i, beyond
+
+
 @numba.njit(cache=True)
 def _bilinear(tab, src, p0, dp, psi0, dpsi, p, psi, patch, vals):
     """Bilinear lookup of one patch of ``src`` (the table itself or its strip data, same
@@ -81,29 +99,13 @@ def _bilinear(tab, src, p0, dp, psi0, dpsi, p, psi, patch, vals):
     nu = tab.shape[1]
     nr = tab.shape[2]
     flags = 0
-    fi = (p - p0) / dp
-    if fi < 0.0:
-        fi = 0.0
+    i, wi, beyond = _grid_cell(p, p0, dp, nu)
+    if beyond:
         flags |= 1
-    elif fi > nu - 1:
-        fi = nu - 1.0
-        flags |= 1
-    i = int(fi)
-    if i > nu - 2:
-        i = nu - 2
-    wi = fi - i
     if nr > 1:
-        fj = (psi - psi0) / dpsi
-        if fj < 0.0:
-            fj = 0.0
+        j, wj, beyond = _grid_cell(psi, psi0, dpsi, nr)
+        if beyond:
             flags |= 2
-        elif fj > nr - 1:
-            fj = nr - 1.0
-            flags |= 2
-        j = int(fj)
-        if j > nr - 2:
-            j = nr - 2
-        wj = fj - j
         j1 = j + 1
     else:
         j = 0
