@@ -147,7 +147,7 @@ class UserdataLayout:
 
 def _layout(nv: int, n_series: int, n_act: int, n_out: int, nb: int, npt: int, n_s: int, nm: int) -> UserdataLayout:
     sizes = [("aux", n_series), ("rate", n_series), ("ctrl", n_act), ("qfrc", nv), ("out", n_out),
-             ("work", nb * (3 + 9 + 3 + 3) + npt * (3 * 3 + 9 + 3 * 3) + 18 + 24),
+             ("work", sum(a.size for a in kernel.make_work(nb, npt))),  # carved in _callback_core
              ("ctl_y", n_s), ("ctl_q", nm), ("ctl_qd", nm), ("ctl_u", n_act)]
     off, pos = {}, _HEADER
     for name, n in sizes:
@@ -440,6 +440,18 @@ def _word(addr):
     return numba.carray(address_i64(addr), (1,))[0]
 
 
+@numba.njit(cache=True, inline="always")
+def _take(w, n, m):
+    """(n, m) float64 view at address ``w`` and the address after it."""
+    return numba.carray(address_f64(w), (n, m)), w + 8 * n * m
+
+
+@numba.njit(cache=True, inline="always")
+def _take3(w, n):
+    """(n, 3, 3) float64 view at address ``w`` and the address after it."""
+    return numba.carray(address_f64(w), (n, 3, 3)), w + 8 * n * 9
+
+
 @numba.njit(cache=True)
 def _callback_core(ctx_addr, d):
     """Everything after the model check: views of the context and of ``d``, then the forces."""
@@ -457,31 +469,20 @@ def _callback_core(ctx_addr, d):
     qfrc_passive = numba.carray(address_f64(_word(d + ipar[_OFF_QFRC])), (nv,))
     w = user_a + 8 * ipar[_U_WORK]
     user = numba.carray(address_f64(user_a), (ipar[_U_CU] + ipar[_NACT],))
-    X = numba.carray(address_f64(w), (nb, 3))
-    w += 8 * nb * 3
-    R = numba.carray(address_f64(w), (nb, 3, 3))
-    w += 8 * nb * 9
-    V = numba.carray(address_f64(w), (nb, 3))
-    w += 8 * nb * 3
-    W = numba.carray(address_f64(w), (nb, 3))
-    w += 8 * nb * 3
-    RL = numba.carray(address_f64(w), (npt, 3))
-    w += 8 * npt * 3
-    P = numba.carray(address_f64(w), (npt, 3))
-    w += 8 * npt * 3
-    PV = numba.carray(address_f64(w), (npt, 3))
-    w += 8 * npt * 3
-    PR = numba.carray(address_f64(w), (npt, 3, 3))
-    w += 8 * npt * 9
-    PW = numba.carray(address_f64(w), (npt, 3))
-    w += 8 * npt * 3
-    FP = numba.carray(address_f64(w), (npt, 3))
-    w += 8 * npt * 3
-    LP = numba.carray(address_f64(w), (npt, 3))
-    w += 8 * npt * 3
-    S3 = numba.carray(address_f64(w), (2, 3, 3))
-    w += 8 * 18
-    V3 = numba.carray(address_f64(w), (8, 3))
+    # the scratch arrays of kernel.make_work, in its order, carved from userdata
+    X, w = _take(w, nb, 3)
+    R, w = _take3(w, nb)
+    V, w = _take(w, nb, 3)
+    W, w = _take(w, nb, 3)
+    RL, w = _take(w, npt, 3)
+    P, w = _take(w, npt, 3)
+    PV, w = _take(w, npt, 3)
+    PR, w = _take3(w, npt)
+    PW, w = _take(w, npt, 3)
+    FP, w = _take(w, npt, 3)
+    LP, w = _take(w, npt, 3)
+    S3, w = _take3(w, 2)
+    V3, w = _take(w, 8, 3)
     work = (X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3)
     tab = (ctx_i64(ctx, 0, 1), ctx_i64(ctx, 1, 1), ctx_i64(ctx, 2, 1), ctx_i64(ctx, 3, 1), ctx_f64(ctx, 4, 2),
            ctx_i64(ctx, 5, 1), ctx_i64(ctx, 6, 1), ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 2), ctx_f64(ctx, 9, 3),
