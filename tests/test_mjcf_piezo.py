@@ -8,6 +8,7 @@ from railflex.actuators import piezo
 from railflex.errors import InputError, ModelError
 from railflex.mjcf.beam_body import free_free_beam_body
 from railflex.mjcf.build import BuildOptions, build_vehicle
+from railflex.mjcf.equilibrium import physical_vehicle
 from railflex.mjcf.linearize import linearize
 from railflex.mjcf.parameters import beam_params
 from railflex.mjcf.simulate import Simulation
@@ -33,11 +34,12 @@ def patch_vehicle():
 def test_actuator_generalised_force_equals_input_vector(patch_vehicle):
     """At rest, a voltage U gives modal accelerations M_ee^-1 b U with b from piezo.input_vector (9.5)."""
     v, body, acts, _ = patch_vehicle
-    d = mujoco.MjData(v.model)
+    m = physical_vehicle(v).model  # the physical modal mass M_ee (not the step-matched one)
+    d = mujoco.MjData(m)
     d.qpos[:] = v.qpos0
     U = np.array([150.0, -80.0])
     d.ctrl[:] = U
-    mujoco.mj_forward(v.model, d)
+    mujoco.mj_forward(m, d)
     B = piezo.input_matrix(body, acts)
     np.testing.assert_allclose(d.qacc[v.mode_dadr], np.linalg.solve(body.M_ee, B @ U), rtol=1e-5, atol=1e-12)
     # self-equilibrated moments: no rigid-body acceleration

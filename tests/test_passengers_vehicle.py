@@ -8,6 +8,7 @@ pytest.importorskip("railflex.carbody.metro")
 
 from railflex.flexbody.library import load_body  # noqa: E402
 from railflex.mjcf.build import BuildOptions  # noqa: E402
+from railflex.mjcf.equilibrium import physical_vehicle  # noqa: E402
 from railflex.mjcf.linearize import linearize  # noqa: E402
 from railflex.mjcf.parameters import metro_params  # noqa: E402
 from railflex.passengers.models import apparent_mass_laplace  # noqa: E402
@@ -26,7 +27,7 @@ def metro():
 def _point_jacobian(v, nodes):
     """Vertical velocity of floor nodes per generalised velocity, (P, nv), from MuJoCo's mj_jac
     for the rigid car body plus the modal shapes (nominal pose, R = I)."""
-    m = v.model
+    m = physical_vehicle(v).model  # the physical mass matrix, as in linearize()
     d = mujoco.MjData(m)
     d.qpos[:] = v.qpos0
     mujoco.mj_forward(m, d)

@@ -96,8 +96,8 @@ def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
     # at 200 m), ERRI B176 high: 2 m sliding-mean Y/Q of the leading wheelsets' wheels and the
     # ISO 2631 Wk weighted RMS at the nine floor points, sub-stepped contact at 1 ms against
     # the explicit contact at 0.125 ms (the issue's tolerance: 1 %). Measured: Y/Q within
-    # 0.03-0.70 %, weighted RMS 0.16-0.45 %; the explicit contact at 1 ms: Y/Q 0.42-3.62 %,
-    # weighted RMS 0.19-2.17 % off
+    # 0.03-0.70 %, weighted RMS 0.17-0.48 %; the explicit contact at 1 ms: Y/Q 0.40-3.17 %,
+    # weighted RMS 0.14-1.24 % off (0.19-2.17 % before the step-matched modes)
     yq_ref, wk_ref = _curve_metrics(1.25e-4, normal="explicit")
     yq, wk = _curve_metrics(1e-3)
     for name, ref in yq_ref.items():
@@ -109,7 +109,7 @@ def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
     yq_exp, wk_exp = _curve_metrics(1e-3, normal="explicit")
     worst = max(abs(yq_exp[n] / yq_ref[n] - 1.0) for n in yq_ref)
     assert worst > 0.02
-    assert max(abs(wk_exp[n] / wk_ref[n] - 1.0) for n in wk_ref) > 0.015
+    assert max(abs(wk_exp[n] / wk_ref[n] - 1.0) for n in wk_ref) > 0.01
 
 
 def test_substepped_contact_in_compiled_loop_equals_python_loop():

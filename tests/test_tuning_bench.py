@@ -63,15 +63,20 @@ def test_side_by_side_native_engine_equals_the_reference_loop(problem):
 def test_mujoco_vehicle_converges_at_second_order(problem):
     """With the modal damping split half implicit / half explicit (trapezoidal in the
     leapfrog reading of semi-implicit Euler) the error against the exact linear response
-    falls ~4x per halved step (measured 0.24 / 0.059 % at 1 / 0.5 ms over 2 s; all-implicit
+    falls ~4x per halved step; the step-matched modal mass and damping cut it 14x (measured
+    0.017 / 0.0042 % at 1 / 0.5 ms over 2 s; without matching 0.24 / 0.059 %; all-implicit
     damping: 0.84 / 0.48 %, first order)."""
     errs = []
     for h in (1e-3, 5e-4):
         t, y, _ = ec.railflex_response(problem, 2.0, timestep=h)
         ref = ec.reference_response(problem, t - t[0])
         errs.append(np.sqrt(np.mean((y - ref) ** 2)) / np.sqrt(np.mean(ref**2)))
-    assert errs[0] < 0.004
+    assert errs[0] < 4e-4
     assert errs[0] / errs[1] > 3.0
+    t, y, _ = ec.railflex_response(problem, 2.0, timestep=1e-3, step_matched=False)
+    ref = ec.reference_response(problem, t - t[0])
+    plain = np.sqrt(np.mean((y - ref) ** 2)) / np.sqrt(np.mean(ref**2))
+    assert 0.001 < plain < 0.004 and plain > 8 * errs[0]
 
 
 def test_cpu_at_error_interpolates_log_log():

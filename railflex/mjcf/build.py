@@ -44,6 +44,20 @@ at its 8.28 Hz bending, 2 s, :mod:`railflex.tuning.exudyn_compare`): relative RM
 against the exact linear response 0.255 % (all implicit) -> 0.015 % at 0.25 ms (a numpy
 re-implementation of the step gives the same figures).
 
+Step-matched modes (``BuildOptions.step_matched_modes``, default on): even second order, the
+step puts a mode's resonance at ``(2/dt) arcsin(omega dt/2)``, i.e. ``(omega dt)^2/24`` too high
+(0.37 % at 48 Hz and 1 ms), and its trapezoidal damping symbol ``sin(omega dt)/dt`` is
+``(omega dt)^2/6`` short of ``omega``. On the modes with split damping MuJoCo gets the modal mass
+``M_kk (x/2)^2/sin^2(x/2)`` and the damping ``D_kk x/sin x`` (``x = omega dt``,
+:func:`~railflex.mjcf.parts.step_matched_factors`; at most +0.75 % and +1.5 %): the uncoupled
+modal oscillator of the step then has the exact natural frequency and the exact resonance
+amplitude, and the stiffness, so the quasi-static response, is the physical one (the idea of
+frequency pre-warping, as in the bilinear transform with pre-warping). The remaining error
+is the coupling through the suspension, still second order. Measured on the Exudyn
+comparison problem: relative RMS error 0.24 % -> 0.017 % at 1 ms, 0.015 % -> 0.001 % at
+0.25 ms. The linearisation (:func:`railflex.mjcf.equilibrium.state_jacobian`) restores
+the physical mass and damping.
+
 Default step (measured, tests/test_mjcf_timestep.py): 1 ms with MuJoCo's semi-implicit
 ``Euler``. On the seed beam with 15 modes + 6 FRMs (266-1005 Hz) the FRMs are made implicit,
 everything else stays explicit; floor-acceleration RMS differs from a 0.125 ms reference
@@ -195,7 +209,7 @@ def build_vehicle(
         native_links=tuple(e.name for e in native), nl_id=nl_id, nl_k=nl_k, nl_d=nl_d,
         n_modes=carbody.n_modes, mode_names=carbody.joint_names, mode_qadr=mode_qadr, mode_dadr=mode_dadr,
         cb_qadr=int(model.jnt_qposadr[cb_joint]), cb_dadr=int(model.jnt_dofadr[cb_joint]),
-        physical_mode_damping=carbody.physical_damping, numerical_mode_damping=carbody.numerical_damping,
+        physical_mode_mass=carbody.physical_mass, physical_mode_damping=carbody.physical_damping, numerical_mode_damping=carbody.numerical_damping,
         explicit_mode_damping=carbody.explicit_damping,
         actuators=tuple(actuators), sensors=tuple(sensors), act_G=piezo.act_G, act_fv=piezo.act_fv,
         act_k=piezo.act_k, sen_C=piezo.sen_C, piezo_kernel=piezo.kernel,

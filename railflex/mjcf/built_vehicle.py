@@ -60,9 +60,10 @@ class Vehicle:
         tendon ids, stiffness N/m and damping N s/m.
     n_modes : modal DOFs in MuJoCo (0 for rigid); mode_names, mode_qadr, mode_dadr (n,):
         their joints and addresses; cb_qadr, cb_dadr : the car body's free-joint addresses.
-    physical_mode_damping, numerical_mode_damping : (n,) physical D_kk and the numerical
-        stiff-mode damping; explicit_mode_damping : (n,) the share of D_kk applied by the
-        kernel (see :mod:`railflex.mjcf.build`).
+    physical_mode_mass, physical_mode_damping, numerical_mode_damping : (n,) physical M_kk,
+        D_kk and the numerical stiff-mode damping; explicit_mode_damping : (n,) the share of
+        the step-matched D_kk applied by the kernel (see :mod:`railflex.mjcf.build`; the
+        model's joint armature and damping carry the step-matched values).
     actuators, sensors : piezo elements (railflex.actuators.piezo); sen_C (n_s, n) sensor
         rows, act_G (n_act, n) actuator kinematic rows, act_fv (n_act,) N/V, act_k (n_act,)
         N/m stack stiffness; piezo_kernel : the actuators act through the force kernel
@@ -97,6 +98,7 @@ class Vehicle:
     mode_dadr: np.ndarray
     cb_qadr: int
     cb_dadr: int
+    physical_mode_mass: np.ndarray
     physical_mode_damping: np.ndarray
     numerical_mode_damping: np.ndarray
     explicit_mode_damping: np.ndarray

@@ -24,7 +24,7 @@ from railflex.errors import ModelError
 from railflex.mjcf.elements import Bushing, Link
 from railflex.mjcf.kernel import TABLE_FIELDS
 
-__all__ = ["accelerations", "state_jacobian", "static_equilibrium", "solve_preloads"]
+__all__ = ["accelerations", "physical_vehicle", "state_jacobian", "static_equilibrium", "solve_preloads"]
 
 _BUSHING_PRELOAD = TABLE_FIELDS.index("bu_F0")
 _LINK_PRELOAD = TABLE_FIELDS.index("li_F0")
@@ -59,16 +59,29 @@ def _perturbed(model, qpos, dq):
     return out
 
 
+def physical_vehicle(vehicle):
+    """The vehicle with the physical continuous-time model: a copy whose modal joints carry
+    the physical modal mass and (with the kernel's explicit share) the physical damping, i.e.
+    without the numerical stiff-mode damping and the step matching of the build
+    (:mod:`railflex.mjcf.build`). The vehicle itself when it has no modal DOFs."""
+    if not vehicle.n_modes:
+        return vehicle
+    out = dataclasses.replace(vehicle, model=copy.copy(vehicle.model))
+    # joint damping = the physical damping less the kernel's explicit share
+    out.model.dof_damping[out.mode_dadr] = out.physical_mode_damping - out.explicit_mode_damping
+    out.model.dof_armature[out.mode_dadr] = out.physical_mode_mass
+    return out
+
+
 def state_jacobian(vehicle, qpos, qvel, aux, *, eps=1e-6, physical_damping=True, externals=(), presc=None):
     """A (2 nv + n_series, 2 nv + n_series) of ``d/dt (dq, v, aux)`` at the given state.
 
-    With ``physical_damping`` the numerical stiff-mode damping of the build is removed
-    (see :mod:`railflex.mjcf.build`; on a copy of the model).
+    With ``physical_damping`` the numerical stiff-mode damping and the step matching of the
+    modal mass and damping of the build are removed (see :mod:`railflex.mjcf.build`; on a copy
+    of the model): A is the physical continuous-time system.
     """
-    if physical_damping and vehicle.n_modes:
-        # joint damping = the implicit share of the physical damping (the kernel adds the rest)
-        vehicle = dataclasses.replace(vehicle, model=copy.copy(vehicle.model))
-        vehicle.model.dof_damping[vehicle.mode_dadr] = vehicle.physical_mode_damping - vehicle.explicit_mode_damping
+    if physical_damping:
+        vehicle = physical_vehicle(vehicle)
     model = vehicle.model
     data = mujoco.MjData(model)
     nv = model.nv

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from railflex.mjcf.equilibrium import state_jacobian
+from railflex.mjcf.equilibrium import physical_vehicle, state_jacobian
 
 __all__ = ["VehicleMode", "linearize", "vehicle_modes", "modes_to_json"]
 
@@ -58,7 +58,7 @@ def vehicle_modes(vehicle, A: np.ndarray | None = None, *, min_frequency_hz: flo
     """Oscillatory modes sorted by frequency (complex pairs with f >= min_frequency_hz)."""
     if A is None:
         A = linearize(vehicle)
-    m = vehicle.model
+    m = physical_vehicle(vehicle).model  # the mass matrix of A
     nv = m.nv
     data = mujoco.MjData(m)
     data.qpos[:] = vehicle.qpos0

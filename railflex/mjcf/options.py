@@ -49,6 +49,11 @@ class BuildOptions:
         ``C q`` in both cases.
     implicit_damping_share : share (0..1) of the low modes' physical damping that is MuJoCo
         joint damping (implicit); the rest is applied explicitly by the kernel.
+    step_matched_modes : on the modes with split damping (``omega dt <= 0.3``) scale the modal
+        mass and damping given to MuJoCo so that the semi-implicit Euler step of each modal
+        oscillator has its exact natural frequency and resonance amplitude, the statics
+        unchanged (:func:`railflex.mjcf.parts.step_matched_factors`, :mod:`railflex.mjcf.build`).
+        The factors belong to ``timestep``: an exported MJCF stepped at another step loses them.
     """
 
     timestep: float = 1e-3
@@ -62,6 +67,7 @@ class BuildOptions:
     chain_mass: float = CHAIN_MASS
     piezo: Literal["tendon", "kernel"] = "kernel"
     implicit_damping_share: float = 0.5
+    step_matched_modes: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.implicit_damping_share <= 1.0:

@@ -93,12 +93,13 @@ def _free_body(parent, name, pos, mass, inertia, ipos=(0, 0, 0), full=None):
 @dataclass(frozen=True, eq=False)
 class CarBodyPart:
     """The car body as built: ``flexible`` (modal DOFs present), ``joint_names`` of the n
-    modal slide joints, and per mode (n,) the physical damping D_kk, the numerical stiff-mode
-    damping (implicit) and the explicit share of D_kk applied by the kernel (N s/m per unit
-    modal coordinate)."""
+    modal slide joints, and per mode (n,) the physical modal mass M_kk and damping D_kk, the
+    numerical stiff-mode damping (implicit) and the explicit share of the (step-matched)
+    damping applied by the kernel (N s/m per unit modal coordinate)."""
 
     flexible: bool
     joint_names: tuple[str, ...]
+    physical_mass: np.ndarray
     physical_damping: np.ndarray
     numerical_damping: np.ndarray
     explicit_damping: np.ndarray
@@ -106,6 +107,23 @@ class CarBodyPart:
     @property
     def n_modes(self) -> int:
         return len(self.joint_names)
+
+
+def step_matched_factors(omega_dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mass factor, damping factor) per mode that make MuJoCo's semi-implicit Euler step of an
+    uncoupled modal oscillator exact at its natural frequency (:mod:`railflex.mjcf.build`,
+    "step-matched modes"): with ``x = omega dt`` the mass ``M (x/2)^2 / sin^2(x/2)`` puts the
+    discrete resonance at ``omega`` (the step's symbol of ``q''`` is ``-(4/dt^2) sin^2(w dt/2)``)
+    and the damping ``D x / sin x`` gives the exact resonance amplitude (the symbol of a velocity
+    shared between the start and the end of the step is ``i sin(w dt)/dt`` in its imaginary
+    part, whatever the share). Both are 1 at ``x = 0``; the stiffness (the static response) is
+    untouched. Defined for ``0 <= x < pi``."""
+    x = np.asarray(omega_dt, float)
+    if np.any((x < 0) | (x >= np.pi)):
+        raise ModelError(f"step_matched_factors: omega*dt expected in [0, pi), got max {float(np.max(x))}")
+    half = np.where(x > 0, np.sin(x / 2) / np.where(x > 0, x / 2, 1.0), 1.0)
+    full = np.where(x > 0, np.sin(x) / np.where(x > 0, x, 1.0), 1.0)
+    return 1.0 / half**2, 1.0 / full
 
 
 def add_carbody(spec: mujoco.MjSpec, params: VehicleParams, body: FlexibleBody | None,
@@ -127,11 +145,18 @@ def add_carbody(spec: mujoco.MjSpec, params: VehicleParams, body: FlexibleBody |
 
     n_modes = body.n_modes if flexible else 0
     omega = np.sqrt(np.maximum(np.diag(body.K_ee) * opts.modal_stiffness_scale, 0.0)) if flexible else np.zeros(0)
+    phys_mass = np.diag(body.M_ee).astype(float) if flexible else np.zeros(0)
     phys_damping = np.diag(body.D_ee) * np.sqrt(opts.modal_stiffness_scale) if flexible else np.zeros(0)
     extra_damping = np.where(omega * opts.timestep > opts.stiff_mode_limit, opts.timestep * omega**2, 0.0)
-    # the explicit share of the physical damping, only on modes well inside the stability limit
-    explicit_damping = np.where(omega * opts.timestep <= SPLIT_DAMPING_LIMIT,
-                                (1.0 - opts.implicit_damping_share) * phys_damping, 0.0)
+    # step-matched mass and damping on the comfort-relevant modes (those with split damping)
+    soft = omega * opts.timestep <= SPLIT_DAMPING_LIMIT
+    mass_f, damp_f = np.ones(n_modes), np.ones(n_modes)
+    if opts.step_matched_modes and n_modes:
+        x = np.where(soft, opts.timestep * np.sqrt(np.diag(body.K_ee) * opts.modal_stiffness_scale / phys_mass), 0.0)
+        mass_f, damp_f = step_matched_factors(x)
+    step_damping = phys_damping * damp_f
+    # the explicit share of the damping, only on modes well inside the stability limit
+    explicit_damping = np.where(soft, (1.0 - opts.implicit_damping_share) * step_damping, 0.0)
     parent = cb
     joint_names = []
     for k in range(n_modes):
@@ -147,12 +172,13 @@ def add_carbody(spec: mujoco.MjSpec, params: VehicleParams, body: FlexibleBody |
         j.type = mujoco.mjtJoint.mjJNT_SLIDE
         j.name = f"mode_{k}"
         j.axis = np.array([0.0, 0.0, 1.0])
-        j.armature = float(body.M_ee[k, k])
+        j.armature = float(phys_mass[k] * mass_f[k])
         j.stiffness = np.array([float(body.K_ee[k, k] * opts.modal_stiffness_scale), 0.0, 0.0])
-        j.damping = np.array([float(phys_damping[k] - explicit_damping[k] + extra_damping[k]), 0.0, 0.0])
+        j.damping = np.array([float(step_damping[k] - explicit_damping[k] + extra_damping[k]), 0.0, 0.0])
         joint_names.append(j.name)
-    return CarBodyPart(flexible=flexible, joint_names=tuple(joint_names), physical_damping=phys_damping,
-                       numerical_damping=extra_damping, explicit_damping=explicit_damping)
+    return CarBodyPart(flexible=flexible, joint_names=tuple(joint_names), physical_mass=phys_mass,
+                       physical_damping=phys_damping, numerical_damping=extra_damping,
+                       explicit_damping=explicit_damping)
 
 
 def add_bogies(spec: mujoco.MjSpec, params: VehicleParams) -> None:

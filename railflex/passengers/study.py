@@ -38,6 +38,7 @@ from railflex.errors import InputError, ModelError
 from railflex.flexbody.body import FlexibleBody
 from railflex.flexbody.library import load_body
 from railflex.mjcf.build import BuildOptions
+from railflex.mjcf.equilibrium import physical_vehicle
 from railflex.mjcf.linearize import linearize
 from railflex.mjcf.parameters import metro_params
 from railflex.passengers.occupancy import Occupancy, placements
@@ -138,7 +139,7 @@ class OccupancyStudy:
 
 def _eig_data(ov: OccupiedVehicle, A: np.ndarray, f_range: tuple[float, float]):
     v = ov.vehicle
-    m = v.model
+    m = physical_vehicle(v).model  # the mass matrix of A
     nv = m.nv
     data = mujoco.MjData(m)
     data.qpos[:] = v.qpos0

@@ -23,10 +23,12 @@ time (> 1: railflex faster), railflex at 1 ms (the shipped step of ``beam-vehicl
 CPU time at that error interpolated log-log between the two Exudyn steps that bracket it;
 ``accuracy`` also gives the largest Exudyn step that is at least as accurate and the ratio
 there; every railflex run gets its own ratio. Both schemes are second order here (railflex:
-semi-implicit Euler with the modal damping split half implicit / half explicit,
-:mod:`railflex.mjcf.build`; Exudyn: trapezoidal rule). Measured: railflex 0.015 / 0.059 /
-0.24 % error at 0.25 / 0.5 / 1 ms (0.255 / 0.48 / 0.84 % with all-implicit damping), Exudyn
-0.030 / 0.12 / 0.47 / 1.9 % at 0.25 / 0.5 / 1 / 2 ms.
+semi-implicit Euler with the modal damping split half implicit / half explicit and the
+step-matched modal mass and damping, :mod:`railflex.mjcf.build`; Exudyn: trapezoidal rule).
+Measured: railflex 0.0010 / 0.0042 / 0.017 / 0.066 % error at 0.25 / 0.5 / 1 / 2 ms (without
+the step matching 0.015 / 0.059 / 0.24 / 0.95 %; all-implicit damping 0.255 / 0.48 / 0.84 %),
+Exudyn 0.0074 / 0.030 / 0.12 / 0.47 / 1.9 % at 0.125 / 0.25 / 0.5 / 1 / 2 ms: Exudyn needs
+about 0.19 ms for railflex's 1 ms error.
 
 :func:`compare` returns ``{"available": False, "message": ...}`` when Exudyn cannot be
 imported; the benchmark then reports ``exudyn_speed_ratio = None``.
@@ -133,14 +135,16 @@ def reference_response(prob: dict, t: np.ndarray) -> np.ndarray:
 
 
 def railflex_response(prob: dict, duration: float, *, timestep: float = 2.5e-4,
-                      engine: str = "native") -> tuple[np.ndarray, np.ndarray, float]:
+                      engine: str = "native", step_matched: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
     """(t, output, CPU s of the run) of the MuJoCo vehicle; ``engine`` "native" (every railflex
     force inside ``mj_step``, :mod:`railflex.mjcf.native_run`) or "reference" (the Python-set-up
-    compiled loop of :class:`~railflex.mjcf.simulate.Simulation`)."""
+    compiled loop of :class:`~railflex.mjcf.simulate.Simulation`); ``step_matched``:
+    ``BuildOptions.step_matched_modes``."""
     if engine not in ("native", "reference"):
         raise InputError(f"engine: expected 'native' or 'reference', got {engine!r}")
     vehicle = build_vehicle(prob["params"], prob["body"],
-                            options=BuildOptions(timestep=timestep, mode="carbody_alone", gravity=False),
+                            options=BuildOptions(timestep=timestep, mode="carbody_alone", gravity=False,
+                                                 step_matched_modes=step_matched),
                             floor_points=(FloorPoint("centre", prob["floor_point"]),))
     sim = Simulation(vehicle)
     w, F0 = 2 * np.pi * prob["frequency_hz"], prob["amplitude_n"]

@@ -1,0 +1,129 @@
+"""Step-matched modal mass and damping (railflex.mjcf.parts.step_matched_factors, BuildOptions.
+step_matched_modes), against closed forms of the continuous modal oscillator
+``m q'' + d q' + k q = F``: MuJoCo's semi-implicit Euler step of one slide joint, its damping
+split half implicit (joint damping) / half explicit (an applied force at the start-of-step
+velocity), as the build splits the comfort-relevant modes."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from railflex.errors import ModelError
+from railflex.flexbody.library import load_body
+from railflex.mjcf.build import BuildOptions, build_vehicle
+from railflex.mjcf.equilibrium import physical_vehicle
+from railflex.mjcf.linearize import linearize, vehicle_modes
+from railflex.mjcf.parameters import beam_params
+from railflex.mjcf.parts import step_matched_factors
+
+H = 1e-3
+M, OMEGA, ZETA = 1.0, 2 * np.pi * 40.0, 0.02  # omega dt = 0.25, inside the split-damping range
+K, D = M * OMEGA**2, 2 * ZETA * OMEGA * M
+
+
+def _oscillator(mass, damping_implicit):
+    spec = mujoco.MjSpec()
+    spec.option.timestep = H
+    spec.option.gravity = np.zeros(3)
+    b = spec.worldbody.add_body()
+    b.mass, b.inertia, b.explicitinertial = 1e-9, np.full(3, 1e-9), True
+    j = b.add_joint()
+    j.type = mujoco.mjtJoint.mjJNT_SLIDE
+    j.axis = np.array([0.0, 0.0, 1.0])
+    j.armature = mass
+    j.stiffness = np.array([K, 0.0, 0.0])
+    j.damping = np.array([damping_implicit, 0.0, 0.0])
+    return spec.compile()
+
+
+def _run(matched: bool, force, seconds: float, q0: float = 0.0):
+    fm, fd = step_matched_factors(np.array([OMEGA * H])) if matched else (np.ones(1), np.ones(1))
+    m = _oscillator(M * fm[0] + 1e-9, 0.5 * D * fd[0])
+    d = mujoco.MjData(m)
+    d.qpos[0] = q0
+    n = int(round(seconds / H))
+    q = np.empty(n + 1)
+    q[0] = d.qpos[0]
+    for i in range(n):
+        d.qfrc_applied[0] = force(d.time) - 0.5 * D * fd[0] * d.qvel[0]
+        mujoco.mj_step(m, d)
+        q[i + 1] = d.qpos[0]
+    return np.arange(n + 1) * H, q
+
+
+def _amplitude(t, q, w):
+    """Amplitude of the w-component of q by least squares (sin, cos, offset)."""
+    A = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    c, *_ = np.linalg.lstsq(A, q, rcond=None)
+    return float(np.hypot(c[0], c[1]))
+
+
+def test_factors_are_one_at_zero_and_grow_as_the_closed_form():
+    fm, fd = step_matched_factors(np.array([0.0, 0.3]))
+    assert fm[0] == 1.0 and fd[0] == 1.0
+    assert fm[1] == pytest.approx(1 + 0.3**2 / 12, rel=1e-4)  # (x/2)^2 / sin^2(x/2)
+    assert fd[1] == pytest.approx(1 + 0.3**2 / 6, rel=1e-3)  # x / sin x
+    with pytest.raises(ModelError, match="omega"):
+        step_matched_factors(np.array([np.pi]))
+
+
+def test_resonance_amplitude_is_exact_with_matched_mass_and_damping():
+    """Forced at its natural frequency the continuous oscillator answers F / (omega d); the
+    matched step within 0.005 % (measured 8e-6), the plain step 0.18 % off (its resonance is
+    (omega dt)^2/24 = 0.26 % high, a tenth of the half bandwidth, and its damping (omega dt)^2/6
+    short, which partly cancel)."""
+    F = 1.0
+    exact = F / (OMEGA * D)
+    errs = {}
+    for matched in (True, False):
+        t, q = _run(matched, lambda tt: F * np.sin(OMEGA * tt), 3.0)
+        sel = t > 2.0  # 2 s = 10 decay times 1/(zeta omega)
+        errs[matched] = abs(_amplitude(t[sel], q[sel], OMEGA) / exact - 1)
+    assert errs[True] < 5e-5, errs
+    assert errs[False] > 1e-3, errs
+
+
+def test_free_vibration_has_the_natural_frequency_and_statics_are_unchanged():
+    """Undamped free vibration: the matched step's period is 2 pi / omega (counted over 80
+    periods from zero crossings); a constant force gives the static deflection F / k."""
+    fm, _ = step_matched_factors(np.array([OMEGA * H]))
+    m = _oscillator(M * fm[0] + 1e-9, 0.0)
+    d = mujoco.MjData(m)
+    d.qpos[0] = 1e-3
+    n = int(round(80 * 2 * np.pi / OMEGA / H)) + 50
+    q = np.empty(n)
+    for i in range(n):
+        mujoco.mj_step(m, d)
+        q[i] = d.qpos[0]
+    # the step puts positions at t = (i+1) H
+    t = (np.arange(n) + 1) * H
+    up = np.flatnonzero((q[:-1] < 0) & (q[1:] >= 0))
+    tc = t[up] - q[up] * H / (q[up + 1] - q[up])  # linear interpolation of the crossings
+    period = (tc[-1] - tc[0]) / (len(tc) - 1)
+    assert period == pytest.approx(2 * np.pi / OMEGA, rel=2e-4)  # plain step: 0.26 % short
+    t2, q2 = _run(True, lambda tt: 7.0, 3.0)
+    assert q2[-1] == pytest.approx(7.0 / K, rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def beam_pair():
+    body = load_body("beam-carbody")
+    out = {}
+    for matched in (True, False):
+        out[matched] = build_vehicle(beam_params(), body, options=BuildOptions(step_matched_modes=matched))
+    return out
+
+
+def test_vehicle_gets_matched_mass_and_linearisation_stays_physical(beam_pair):
+    on, off = beam_pair[True], beam_pair[False]
+    dadr = on.mode_dadr
+    # exactly the modes with split damping (omega dt <= 0.3: below 48 Hz) get the larger mass
+    grew = on.model.dof_armature[dadr] > off.model.dof_armature[dadr] * (1 + 1e-9)
+    omega_dt = H * np.sqrt(off.model.jnt_stiffness[off.model.dof_jntid[dadr]] / off.model.dof_armature[dadr])
+    np.testing.assert_array_equal(grew, omega_dt <= 0.3)
+    assert 3 <= grew.sum() < len(dadr)
+    np.testing.assert_array_equal(physical_vehicle(on).model.dof_armature[dadr], on.physical_mode_mass)
+    np.testing.assert_allclose(linearize(on), linearize(off), rtol=0, atol=1e-6 * np.abs(linearize(off)).max())
+    f_on = [mo.frequency_hz for mo in vehicle_modes(on)]
+    f_off = [mo.frequency_hz for mo in vehicle_modes(off)]
+    np.testing.assert_allclose(f_on, f_off, rtol=1e-7)
