@@ -8,6 +8,7 @@ import copy
 import dataclasses
 import json
 import math
+import os
 from pathlib import Path
 
 import mujoco
@@ -133,6 +134,33 @@ def test_sweep_threads_on_a_process_pool_equal_the_points_one_by_one(tmp_path):
         ma, mb = sa["metrics"], sb["metrics"]
         ma.pop("run"), mb.pop("run")
         assert _close(ma, mb, 1e-9)
+
+
+def test_sweep_threads_on_a_dask_cluster_equal_the_points_one_by_one(tmp_path):
+    """--threads 2 with --address: batches of two points per Dask task, each batch on the
+    worker's threads on the native engine, equal to the same points one by one here."""
+    distributed = pytest.importorskip("distributed")
+    from railflex.tuning.sweep import run_sweep
+
+    fixed = ["duration=0.4", "settle=0.1", 'cases=["torsion"]', 'variants=["observer"]']
+    grid = {"seed": ["1", "2", "3"]}
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        a = run_sweep("carbody-alone", grid, out_dir=tmp_path / "a", overrides=fixed,
+                      address=cluster.scheduler_address, threads=2)
+    b = run_sweep("carbody-alone", grid, out_dir=tmp_path / "b", overrides=fixed, workers=0)
+    assert a["engine"].startswith("dask:tcp://127.0.0.1") and a["threads"] == 2
+    assert a["counts"]["ok"] == b["counts"]["ok"] == 3
+    pids = set()
+    for ra, rb in zip(a["points"], b["points"]):
+        sa = json.loads((Path(ra["folder"]) / "status.json").read_text())
+        sb = json.loads((Path(rb["folder"]) / "status.json").read_text())
+        assert sa["engine"] == "native"
+        pids.add(sa["pid"])
+        ma, mb = sa["metrics"], sb["metrics"]
+        ma.pop("run"), mb.pop("run")
+        assert _close(ma, mb, 1e-9)
+    assert os.getpid() not in pids  # the batches ran in the cluster's worker process
 
 
 def test_run_threads_leaves_the_global_handlers_as_it_found_them():
