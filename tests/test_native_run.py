@@ -92,6 +92,21 @@ def test_metro_straight_native_equals_reference(metro, case, variant):
     assert not metric_differences(nat.metrics, ref.metrics)
 
 
+def test_metro_straight_native_equals_reference_over_a_long_chunked_run(metro):
+    """3 s in chunks: the reference loop samples the track input of step k at k dt, as the native
+    tables do. Sampled at the accumulated MuJoCo time instead (1e-13 s off after ~2500 steps),
+    a sample fell on the other side of a track-grid node, where the linear interpolant's
+    velocity jumps, and the runs parted from t = 2.48 s (comfort 4e-5 apart at 4 s)."""
+    from railflex.scenarios import metro_straight as ms
+
+    design, cache = metro
+    cfg = apply_overrides(resolve_config("metro-straight"), {"duration": "3.0", "settle": "1.0"})
+    ref = ms.run_case(cfg, design, "nominal", "observer", cache=cache)
+    nat = ms.run_case(cfg, design, "nominal", "observer", cache=cache, engine="native")
+    assert not array_differences(nat.arrays, ref.arrays)
+    assert not metric_differences(nat.metrics, ref.metrics)
+
+
 @pytest.mark.parametrize("variant", ["uncontrolled", "observer"])
 def test_beam_vehicle_native_equals_reference(variant):
     from railflex.scenarios import beam_vehicle as bv

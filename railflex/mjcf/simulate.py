@@ -343,6 +343,12 @@ class Simulation:
         vmax = np.ascontiguousarray(self._vmax, dtype=float)
         ri = 0
         t_start = float(d.time)
+        # the inputs of step k are sampled at k dt (as the native engine's tables are), not at the
+        # accumulated MuJoCo time, whose rounding (1e-13 s after a few thousand steps) can put a
+        # sample on the other side of a track-grid node and change the piecewise-constant
+        # track velocity there; off the step grid (a run started at an arbitrary time) at t_start
+        k_start = int(round(t_start / dt))
+        on_grid = abs(t_start - k_start * dt) <= 1e-6 * dt
         block = max(chunk, min(n_steps, 10000))  # inputs are evaluated in blocks of steps
         presc_blk = pf_blk = None
         b0 = b1 = 0
@@ -363,7 +369,7 @@ class Simulation:
                     t0 = t_start + s * dt
                     if s + n > b1:  # next block of prescribed inputs
                         b0, b1 = s, min(n_steps, s + max(block, n))
-                        tt = t_start + dt * np.arange(b0, b1)
+                        tt = dt * np.arange(k_start + b0, k_start + b1) if on_grid else t_start + dt * np.arange(b0, b1)
                         presc_blk = np.zeros((b1 - b0, v.n_prescribed, 6))
                         if track_input is not None:
                             presc_blk[:] = np.asarray(track_input.wheelset_motion(tt, v.wheelset_x), float).reshape(

@@ -31,8 +31,10 @@ Measured (CPU time, best of 3, on a shared 2-core VM whose plain ``mj_step`` var
 kernel 6.7 us, recording, controller and piezo forces the rest; target 50x);
 ``metro_vehicle_rtf`` 11-19x (27-46 us per 0.5 ms step; target 20x); ``metro_vehicle_kinematic``
 18-23x at 1 ms (evaluation incl. metrics); ``sweep_speedup_2_workers`` 1.55 (6 points) and
-1.75-1.85 (12 points; target 1.8); ``exudyn_speed_ratio`` 1.53-1.72 at railflex's 1 ms (1.70-1.79 at
-0.5 and 0.25 ms; target > 1); ``fe_pipeline_s`` 0.05-0.09 s, metro car body 5.7-7.9 s.
+1.75-1.85 (12 points; target 1.8); ``exudyn_speed_ratio`` 4.3-5.0 at railflex's 1 ms since the
+step-matched modal mass and damping (:mod:`railflex.mjcf.build`: railflex's error there fell
+from 0.24 % to 0.017 %, which Exudyn's trapezoidal rule reaches at about 0.19 ms; before:
+1.53-1.72); ``fe_pipeline_s`` 0.05-0.09 s, metro car body 5.7-7.9 s.
 What blocks the two real-time targets: MuJoCo's own ``mj_step`` is 35-50 % of a step (CRB and
 factorisation of the 39/71-DOF trees with the modal DOFs, passive forces) and the time step
 cannot grow: the contact vehicle needs <= 0.5 ms with the explicit contact (at 1 ms it
@@ -48,12 +50,19 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   minus the bare native step; the same for the
   controlled metro vehicle on the wheel-rail contact). Measured (3 quick runs, shared 2-core
   machine): beam 96-103x native vs 69-76x reference; metro on the contact 27-31x vs 21-24x.
+  Another day on the same machine, whose plain ``mj_step`` of the beam vehicle then took
+  6.3-9.2 us: beam 54-79x native (12.7 us per step: MuJoCo 6.3, forces 5.4, controller 1.0;
+  recording 2.6) vs 39-61x reference; metro on the contact 15-22x (MuJoCo alone 11-13 us of a
+  0.5 ms step, a ceiling of 38-45x before any railflex force). The controller alone, timed in
+  a compiled loop: 0.8-0.9 us per call (ZRmB + Luenberger, 12 sensors, 21 modes, 6 stacks).
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
   cost per step in the batch vs one run, and the load average). Measured 0.91-0.99 at load
   averages 4-11 on the 2 shared cores (no free second core; plain MuJoCo rollouts of a
   30-body model did not scale there either); per vehicle-step 10.2-10.8 us in the batch vs
-  9.9-10.3 us for a single run.
+  9.9-10.3 us for a single run. At load average ~1: 1.50-1.73 (8 vehicles), 1.68-1.79 (32;
+  per vehicle-step 16.0 us in the batch vs 16.6 us alone), while a pure arithmetic numba loop
+  on two threads scaled 1.95x there.
 - ``details["plugin"]``: the controlled beam vehicle exported with its engine plugin
   (:mod:`railflex.mjcf.plugin_export`) and stepped by ``mujoco.rollout`` against the in-process
   callback (CPU per step), and a batch of 4 runs of one plugin model on 1 and 2 threads (its
