@@ -48,8 +48,36 @@ def test_wall_time_leaves_the_compiled_loop_out():
     from railflex.mjcf.parameters import beam_params
     from railflex.mjcf.simulate import Simulation
 
+    from railflex.mjcf import simulate
+
     params = beam_params()
     sim = Simulation(build_vehicle(params, free_free_beam_body(mass=params.carbody.mass, n_modes=3)))
+    simulate._LOOP_ENTRIES.clear()  # as in a fresh process: the loop is loaded (from numba's cache)
     res = sim.run(0.2)
     assert res.compile_time > 0.0 and res.wall_time > 0.0
     assert res.steps == 200
+    # the next run with the same kinds of arguments reuses the loop's entry point: nothing loaded
+    again = sim.run(0.2)
+    assert again.compile_time == 0.0 and again.wall_time > 0.0
+
+
+def test_loop_entry_key_separates_every_numba_type():
+    """The run loop's entry points are cached by a cheap key of the arguments: arguments with
+    the same key must have the same numba type (else a wrong entry point would be called)."""
+    import itertools
+
+    import numba
+    import numpy as np
+
+    from railflex.mjcf.simulate import _arg_key
+
+    base = np.zeros((4, 3))
+    ro = np.zeros(5)
+    ro.setflags(write=False)
+    samples = [base, np.zeros((4, 3), order="F"), base[:, 1], base[::2], np.zeros(5), ro, np.zeros(5, np.int64),
+               np.zeros(0), np.zeros((1, 1)), 3, 2**40, 1.5, True, np.int64(2), np.float64(1.0),
+               (np.zeros(2), np.zeros(2)), (np.zeros(2), ro), (np.zeros(2),)]
+    for a, b in itertools.combinations(samples, 2):
+        if _arg_key(a) == _arg_key(b):
+            assert numba.typeof(a) == numba.typeof(b), (a, b)
+    assert _arg_key(base) != _arg_key(base[:, 1]) and _arg_key(np.zeros(5)) != _arg_key(ro)

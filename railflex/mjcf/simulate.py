@@ -98,6 +98,21 @@ from railflex.mjcf.health import HealthLimits, HealthMonitor, quiet_mujoco_warni
 __all__ = ["Result", "Simulation", "record_arrays", "records_result"]
 
 
+#: compiled entry points of kernel.run_loop by :func:`_arg_key` of its arguments
+_LOOP_ENTRIES: dict = {}
+
+
+def _arg_key(a):
+    """What numba's type of an argument depends on, cheaply: for an array its dtype, rank,
+    layout, writability and alignment; for a tuple its items'; else the Python type."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (type(a), a.dtype.str, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    if isinstance(a, tuple):
+        return tuple(_arg_key(x) for x in a)
+    return type(a)
+
+
 @dataclass
 class Result:
     """Recorded time series (N samples). Shapes in brackets; SI units; world axes.
@@ -404,20 +419,24 @@ class Simulation:
                         args = head + (n, dt) + state + (presc, pf) + fixed + (ri, s, t0) + tail
                         try:
                             if entry is None:
-                                # a call of 0 steps compiles or loads the cached loop, timed apart:
-                                # wall_time (and the real-time factor) is the simulation's own
-                                warm0 = _time.perf_counter()
-                                loop(*(head + (0, dt) + args[len(head) + 2:]))
-                                compile_time += _time.perf_counter() - warm0
-                                ri = loop(*args)
-                                # later chunks: call the compiled entry point directly (skips dispatch)
-                                import numba
+                                # the compiled entry point for these argument types, called directly
+                                # (skips numba's dispatch, whose typing of the 60-odd arguments costs
+                                # more than a short chunk); looked up once per kind of arguments
+                                key = _arg_key(args)
+                                entry = _LOOP_ENTRIES.get(key)
+                                if entry is None:
+                                    # a call of 0 steps compiles or loads the cached loop, timed
+                                    # apart: wall_time (and the real-time factor) is the simulation's own
+                                    warm0 = _time.perf_counter()
+                                    loop(*(head + (0, dt) + args[len(head) + 2:]))
+                                    compile_time += _time.perf_counter() - warm0
+                                    import numba
 
-                                sig = tuple(numba.typeof(a) for a in args)
-                                cres = loop.overloads.get(sig)
-                                entry = cres.entry_point if cres is not None else loop
-                            else:
-                                ri = entry(*args)
+                                    cres = loop.overloads.get(tuple(numba.typeof(a) for a in args))
+                                    entry = cres.entry_point if cres is not None else loop
+                                    if cres is not None:
+                                        _LOOP_ENTRIES[key] = entry
+                            ri = entry(*args)
                         except ArithmeticError as exc:  # a division by zero on a diverged state (numba raises)
                             if monitor is None:
                                 raise
