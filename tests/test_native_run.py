@@ -175,3 +175,41 @@ def test_native_run_result_and_input_checks():
         nr.run(0.2, track_input=trk, controller=ctl, reset=False)
     with pytest.raises(ConfigError, match="engine"):
         bv.run_case(cfg, design, "nominal", "uncontrolled", excitation={"track_input": trk}, engine="fast")
+
+
+def test_fault_start_falls_on_the_same_step_however_the_run_is_chunked():
+    """Step faults starting at times on the step grid: the reference loop in chunks of 0.05 s
+    and of 0.5 s and the native engine switch them on at the same steps. The loop's controller
+    time is k dt; it was the accumulated MuJoCo time of the chunk's start plus steps, which
+    after 1 s lags k dt by ~5e-15 s, so that a fault at 1.05 s started one step later in 0.05 s
+    chunks."""
+    from railflex.control.runtime import Fault, runtime_controller
+    from railflex.control.zeroed import ZeroedController
+    from railflex.mjcf.chunked import run_chunked
+    from railflex.mjcf.native_run import native_run
+    from railflex.scenarios import beam_vehicle as bv
+
+    cfg = resolve_config("beam-vehicle")
+    design = bv.build_design(cfg, "nominal")
+    prep = bv.prepare_case(cfg, design, "nominal", "observer", excitation=bv.excitation(cfg, "nominal"))
+    sim = prep.simulation
+    v = sim.vehicle
+    q0 = v.qpos0[v.mode_qadr]
+    inputs = {k: val for k, val in prep.inputs.items() if k != "controller"}
+    starts = (1.02, 1.04, 1.05, 1.1, 1.15)
+
+    def controller():
+        faults = [Fault("step", signs=tuple(1.0 if j == i else 0.0 for j in range(len(v.actuators))),
+                        force=200.0 * (i + 1), t_start=t) for i, t in enumerate(starts)]
+        c = cfg.control  # the scenario's ZRmB controller (beam_vehicle.make_controller) with the faults
+        inner = runtime_controller(design.body, design.feedback, design.observer, mode="ZRmB", dt=1.0 / c.rate_hz,
+                                   lowpass_hz=c.lowpass_hz, highpass_hz=c.highpass_hz,
+                                   sensor_source=c.sensor_source, faults=faults)
+        return ZeroedController(inner, T=design.sensor_combination, y0=v.sen_C @ q0, q0=q0)
+
+    runs = [run_chunked(sim, 1.2, chunk_s=c, controller=controller(), record_every=1, **inputs) for c in (0.05, 0.5)]
+    nr = native_run(sim, 1.2, controller=controller(), **inputs)
+    runs.append(run_chunked(nr, 1.2, chunk_s=0.5, controller=nr.native.controller, record_every=1, **inputs))
+    volts = [np.asarray(r["voltage"]) for r in runs]
+    for other in volts[1:]:
+        assert np.abs(other - volts[0]).max() <= 1e-9 * np.abs(volts[0]).max()

@@ -532,7 +532,7 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
          r_t, r_qpos, r_qvel, r_fpos, r_fvel, r_facc, r_el, r_volt, r_aforce, r_stroke, r_sens,
          ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls,
          kin_addr, ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext, piezo_on,
-         ctl_addr, ctl_every, ctl_t0, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax):
+         ctl_addr, ctl_every, ctl_k0, ctl_t0, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax):
     """The compiled run loop: ``run_loop(mj_step_address(), m._address, d._address, n, dt,
     qpos, qvel, qacc, qfrc_applied, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate,
     rec_every, rec_i0, s0, t0, ctrl, ...)`` runs ``n`` steps; before each step it writes the
@@ -550,7 +550,9 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     (:class:`railflex.compiled.CompiledController`): with ``ctl_addr`` = (function,
     context, addresses of ``ctl_y``, ``ctl_q``, ``ctl_qd``, ``ctl_u``) and ``ctl_addr[0] != 0``,
     at every step ``s0 + s`` that is a multiple of ``ctl_every`` (before the forces) the loop
-    forms ``y = sen_C q``, ``q``, ``qd`` (modal), calls it at ``t = ctl_t0 + (s0 + s) dt`` and
+    forms ``y = sen_C q``, ``q``, ``qd`` (modal), calls it at ``t = ctl_t0 + (ctl_k0 + s0 + s) dt``
+    (``ctl_t0 = 0``, ``ctl_k0`` = the run's first step index: exactly ``k dt``, as the native
+    engine) and
     writes ``clip(u, vmin, vmax)`` to ``ctrl`` (held until the next call). Runs without the
     GIL: independent simulations can run in parallel threads."""
     m_qadr = tab[5]
@@ -573,7 +575,7 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
                 for k in range(nm):
                     y += sen_C[j, k] * ctl_q[k]
                 ctl_y[j] = y
-            call_controller(ctl_fn, ctl_t0 + (s0 + s) * dt, ctl_addr[2], n_s, ctl_addr[3], ctl_addr[4], nm,
+            call_controller(ctl_fn, ctl_t0 + (ctl_k0 + s0 + s) * dt, ctl_addr[2], n_s, ctl_addr[3], ctl_addr[4], nm,
                             ctl_addr[5], 0, ctl_addr[5], n_act, ctl_addr[1])
             for j in range(n_act):
                 v = ctl_u[j]

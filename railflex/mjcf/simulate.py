@@ -358,12 +358,17 @@ class Simulation:
         vmax = np.ascontiguousarray(self._vmax, dtype=float)
         ri = 0
         t_start = float(d.time)
-        # the inputs of step k are sampled at k dt (as the native engine's tables are), not at the
-        # accumulated MuJoCo time, whose rounding (1e-13 s after a few thousand steps) can put a
-        # sample on the other side of a track-grid node and change the piecewise-constant
-        # track velocity there; off the step grid (a run started at an arbitrary time) at t_start
+        # step k of the run is at time t_base + (k_base + k) dt: on the step grid k dt exactly (as
+        # in the native engine), not the accumulated MuJoCo time, whose rounding (1e-13 s after a
+        # few thousand steps) can put an input sample across a track-grid node (where the linear
+        # interpolant's velocity jumps) or a controller call across a fault's start time, so that
+        # results would depend on how a run is cut into chunks; off the grid (a run started at an
+        # arbitrary time) t_start + k dt
         k_start = int(round(t_start / dt))
-        on_grid = abs(t_start - k_start * dt) <= 1e-6 * dt
+        if abs(t_start - k_start * dt) <= 1e-6 * dt:
+            t_base, k_base = 0.0, k_start
+        else:
+            t_base, k_base = t_start, 0
         block = max(chunk, min(n_steps, 10000))  # inputs are evaluated in blocks of steps
         presc_blk = pf_blk = None
         b0 = b1 = 0
@@ -381,10 +386,10 @@ class Simulation:
             with quiet_mujoco_warnings(mj_messages):
                 while s < n_steps:
                     n = min(chunk, n_steps - s)
-                    t0 = t_start + s * dt
+                    t0 = t_base + (k_base + s) * dt
                     if s + n > b1:  # next block of prescribed inputs
                         b0, b1 = s, min(n_steps, s + max(block, n))
-                        tt = dt * np.arange(k_start + b0, k_start + b1) if on_grid else t_start + dt * np.arange(b0, b1)
+                        tt = t_base + dt * np.arange(k_base + b0, k_base + b1)
                         presc_blk = np.zeros((b1 - b0, v.n_prescribed, 6))
                         if track_input is not None:
                             presc_blk[:] = np.asarray(track_input.wheelset_motion(tt, v.wheelset_x), float).reshape(
@@ -413,7 +418,8 @@ class Simulation:
                                     rec["r_el"], rec["r_volt"], rec["r_aforce"], rec["r_stroke"], rec["r_sens"],
                                     d.ten_length, d.ten_velocity, v.nl_id, v.nl_k, v.nl_d, nl_Ls,
                                     kin_addr, ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext,
-                                    piezo_on, ctl_addr, n_per, t_start, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax)
+                                    piezo_on, ctl_addr, n_per, k_base, t_base, ctl_y, ctl_q, ctl_qd, ctl_u, vmin,
+                                    vmax)
                             head = (step_addr, m._address, d._address)
                             state = (d.qpos, d.qvel, d.qacc, d.qfrc_applied, self.aux)
                         args = head + (n, dt) + state + (presc, pf) + fixed + (ri, s, t0) + tail
