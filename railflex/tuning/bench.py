@@ -16,7 +16,8 @@
   (:func:`metro_contact_rtf`); ``details["metro_vehicle_1ms"]``: the same at 1 ms with the
   sub-stepped contact (within 1 % of the 0.125 ms metrics, tests/test_track_substep.py);
   measured 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x (29-38 us per 0.5 ms step).
-  ``details["metro_vehicle_kinematic"]``: ``metro-straight``'s
+  ``details["metro_vehicle_kinematic"]`` (``..._native``: the same on the native engine):
+  ``metro-straight``'s
   nominal vehicle on the kinematic track input through
   :class:`railflex.tuning.evaluate.Evaluator` (metrics included).
 - ``details["metro_breakdown"]``: CPU ms per simulated second, passive / with a do-nothing
@@ -159,9 +160,10 @@ def beam_vehicle_rtf(duration: float = 5.0) -> dict:
             "modes": int(vehicle.n_modes), **step_profile(vehicle)}
 
 
-def metro_vehicle_rtf(duration: float = 4.0) -> dict:
-    """Real-time factor of the controlled metro vehicle (see the module docstring)."""
-    ev = Evaluator("metro-straight", variant="observer")
+def metro_vehicle_rtf(duration: float = 4.0, *, engine: str = "reference") -> dict:
+    """Real-time factor of the controlled metro vehicle (see the module docstring) through the
+    evaluator on ``engine`` ("reference" or "native")."""
+    ev = Evaluator("metro-straight", variant="observer", engine=engine)
     settle = ev.base.settle
     ev({"duration": settle + 0.5, "cases": ["nominal"]})  # warm-up: builds, compiles
     p = {"duration": settle + duration, "cases": ["nominal"]}
@@ -514,6 +516,7 @@ def _simulation_benches(details: dict, quick: bool, say) -> None:
     details["beam_vehicle"] = beam_vehicle_rtf(2.0 if quick else 5.0)
     say("metro vehicle (kinematic track) ...")
     details["metro_vehicle_kinematic"] = metro_vehicle_rtf(1.0 if quick else 4.0)
+    details["metro_vehicle_kinematic_native"] = metro_vehicle_rtf(1.0 if quick else 4.0, engine="native")
     say("metro vehicle on the wheel-rail contact ...")
     try:
         details["metro_vehicle"] = metro_contact_rtf(1.0 if quick else 3.0)
