@@ -46,7 +46,9 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
 - ``native_step_rtf``: the controlled beam vehicle with every railflex force inside MuJoCo's
   own ``mj_step`` (:mod:`railflex.mjcf.native`, passive callback), stepped from compiled code,
   measured side by side with the reference loop (``details["native_step"]``: both real-time
-  factors, per-step cost of MuJoCo alone, railflex forces, controller and recording -- the
+  factors, per-step cost of MuJoCo alone, railflex forces, controller (the compiled controller
+  called alone in a compiled loop, per call and per step; ``..._by_difference``: controlled
+  minus passive run, within the noise) and recording -- the
   native engine with the reference loop's recording, :class:`~railflex.mjcf.native_run.NativeRun`,
   minus the bare native step; the same for the
   controlled metro vehicle on the wheel-rail contact). Measured (3 quick runs, shared 2-core
@@ -289,6 +291,44 @@ def _contact_setup():
     return sim, {}, (lambda: metro_curve.make_controller(cfg, design, "observer", "regular", vehicle)), every
 
 
+def _controller_call_us(controller, vehicle, calls: int = 20000) -> float | None:
+    """CPU microseconds per call of the compiled controller alone: a compiled loop calls it
+    ``calls`` times with inputs of the vehicle's sizes (best of :data:`REPEATS`); None when the
+    controller has no compiled form. The per-step cost of the native step's controller is this
+    over the steps per controller period (its difference of two whole runs is within the
+    machine's noise)."""
+    import numba
+
+    from railflex.compiled import call_controller
+
+    ctl = controller()
+    ctl.reset()
+    cc = ctl.compiled() if hasattr(ctl, "compiled") else None
+    if cc is None:
+        return None
+    ns, nq, na = cc.sizes
+    ns = ns if ns >= 0 else len(vehicle.sensors)
+    nq = nq if nq >= 0 else vehicle.n_modes
+    na = na if na >= 0 else len(vehicle.actuators)
+    rng = np.random.default_rng(0)
+    y, q, qd = rng.normal(size=ns) * 1e-6, rng.normal(size=nq) * 1e-5, rng.normal(size=nq) * 1e-4
+    u = np.zeros(na)
+
+    @numba.njit
+    def loop(n, fn, y, q, qd, u, ctx, dt):
+        for i in range(n):
+            call_controller(fn, i * dt, y.ctypes.data, y.shape[0], q.ctypes.data, qd.ctypes.data, q.shape[0],
+                            u.ctypes.data, 0, u.ctypes.data, u.shape[0], ctx.ctypes.data)
+
+    loop(10, cc.address, y, q, qd, u, cc.context, float(ctl.dt))
+    best = np.inf
+    for _ in range(REPEATS):
+        c0 = time.process_time()
+        loop(calls, cc.address, y, q, qd, u, cc.context, float(ctl.dt))
+        best = min(best, time.process_time() - c0)
+    return best / calls * 1e6
+
+
 def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dict:
     """CPU time per step, reference loop (``Simulation.run``, recording) vs the native step
     (:func:`railflex.mjcf.native_batch.step_native`, qpos/qvel recorded at the same rate),
@@ -327,9 +367,13 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
     ref, nat, pas = min(ref_cpu) / n * 1e6, min(nat_cpu) / n * 1e6, min(passive_cpu) / n * 1e6
     rec = min(rec_cpu) / n * 1e6
     dt = float(sim.model.opt.timestep)
+    call_us = _controller_call_us(controller, sim.vehicle)
+    per_period = max(1, int(round(float(controller().dt) / dt)))
+    ctl_us = None if call_us is None else call_us / per_period
     return {"reference_rtf": dt / ref * 1e6, "native_step_rtf": dt / nat * 1e6, "reference_us_per_step": ref,
             "native_us_per_step": nat, "native_passive_us_per_step": pas, "mujoco_us_per_step": mj_us,
-            "forces_us_per_step": pas - mj_us, "controller_us_per_step": nat - pas,
+            "forces_us_per_step": pas - mj_us, "controller_us_per_step": ctl_us,
+            "controller_us_per_call": call_us, "controller_us_per_step_by_difference": nat - pas,
             "native_recorded_us_per_step": rec, "recording_us_per_step": rec - nat,
             "native_model_prepare_s": min(prep), "reference_cpu_s_all": [round(c, 4) for c in ref_cpu],
             "native_cpu_s_all": [round(c, 4) for c in nat_cpu], "timestep": dt, "sim_s": duration}
