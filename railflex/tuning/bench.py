@@ -103,6 +103,7 @@ import mujoco
 import numpy as np
 
 from railflex.carbody._blas import blas_threads
+from railflex.compiled import call_controller
 from railflex.errors import ModelError
 from railflex.flexbody.library import build_body
 from railflex.mjcf.build import BuildOptions
@@ -297,9 +298,7 @@ def _controller_call_us(controller, vehicle, calls: int = 20000) -> float | None
     controller has no compiled form. The per-step cost of the native step's controller is this
     over the steps per controller period (its difference of two whole runs is within the
     machine's noise)."""
-    import numba
-
-    from railflex.compiled import call_controller
+    import numba  # the timing loop is compiled on use (not cached: a bench run compiles it once)
 
     ctl = controller()
     ctl.reset()
