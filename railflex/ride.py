@@ -63,7 +63,7 @@ from railflex.constants import TRACK_WAVELENGTH_MAX_M, TRACK_WAVELENGTH_MIN_M
 from railflex.control.synthesis import close_loop
 from railflex.errors import InputError
 from railflex.mjcf import kernel
-from railflex.mjcf.equilibrium import accelerations
+from railflex.mjcf.equilibrium import accelerations, physical_vehicle
 from railflex.mjcf.linearize import linearize
 from railflex.track.irregularities import irregularity_psd
 
@@ -178,11 +178,12 @@ def track_state_space(vehicle, *, externals=(), eps: float = 1e-6) -> TrackState
     A = linearize(vehicle, externals=externals)
     nv = vehicle.model.nv
     n = A.shape[0]
-    data = mujoco.MjData(vehicle.model)
+    phys = physical_vehicle(vehicle)  # the input columns on the same physical model as A
+    data = mujoco.MjData(phys.model)
     n_act = len(getattr(vehicle, "actuators", ()) or ())
 
     def column(presc=None, ctrl=None):
-        acc, rate = accelerations(vehicle, data, vehicle.qpos0, vehicle.qvel0, vehicle.aux0, presc=presc,
+        acc, rate = accelerations(phys, data, vehicle.qpos0, vehicle.qvel0, vehicle.aux0, presc=presc,
                                   ctrl=ctrl, externals=externals)
         out = np.zeros(n)
         out[nv:2 * nv] = acc

@@ -127,3 +127,29 @@ def test_vehicle_gets_matched_mass_and_linearisation_stays_physical(beam_pair):
     f_on = [mo.frequency_hz for mo in vehicle_modes(on)]
     f_off = [mo.frequency_hz for mo in vehicle_modes(off)]
     np.testing.assert_allclose(f_on, f_off, rtol=1e-7)
+
+
+def test_ride_state_space_is_the_physical_one(beam_pair):
+    """railflex.ride's linear model (A and its track and actuator input columns) does not see
+    the step matching: equal with and without it (the input columns were once taken on the
+    step-matched model, so off by the mass factor against A)."""
+    from railflex.ride import track_state_space
+    from railflex.scenarios import beam_vehicle as bv
+    from railflex.scenarios.runner import resolve_config
+
+    cfg = resolve_config("beam-vehicle")
+    design = bv.build_design(cfg, "nominal")  # with the seed's six stacks: B_ctrl drives the modes
+
+    def state_space(matched):
+        v = build_vehicle(design.params, design.body, options=BuildOptions(step_matched_modes=matched),
+                          actuators=design.actuators, sensors=design.sensors)
+        return track_state_space(v)
+
+    on, off = state_space(True), state_space(False)
+    assert np.abs(off.B_ctrl).max() > 0
+    for name in ("A", "B_track", "B_ctrl"):
+        a, b = getattr(on, name), getattr(off, name)
+        assert a.shape == b.shape
+        if not b.size:
+            continue
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 * max(np.abs(b).max(), 1e-300), err_msg=name)
