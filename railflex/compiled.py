@@ -64,7 +64,16 @@ from numba.extending import intrinsic
 from railflex.errors import ModelError
 
 __all__ = ["KERNEL_SIGNATURE", "CompiledKernel", "pack_arrays", "ctx_f64", "ctx_i64", "address_f64",
-           "address_i64", "call_kernel", "CONTROLLER_SIGNATURE", "CompiledController", "call_controller"]
+           "address_i64", "call_kernel", "CONTROLLER_SIGNATURE", "CompiledController", "call_controller",
+           "in_apply_order"]
+
+
+def in_apply_order(elements) -> tuple:
+    """Force elements in the order they are applied: those with ``needs_other_forces`` (they
+    read the other elements' forces from ``qfrc_applied``, e.g. the sub-stepped wheel-rail
+    contact) last; the given order otherwise (stable)."""
+    return tuple(sorted(elements, key=lambda el: bool(getattr(el, "needs_other_forces", False))))
+
 
 _f64p = types.CPointer(types.float64)
 _i64p = types.CPointer(types.int64)

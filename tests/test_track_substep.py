@@ -134,3 +134,20 @@ def test_substepped_contact_in_compiled_loop_equals_python_loop():
     np.testing.assert_allclose(fast.qpos, slow.qpos, rtol=0, atol=1e-12)
     np.testing.assert_allclose(w, slow.extra["wr.wheels"], rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(fast.floor_acc, slow.floor_acc, rtol=1e-9, atol=1e-9)
+
+
+def test_elements_reading_the_other_forces_are_applied_last():
+    """The sub-stepped contact reads the wheelsets' other forces from qfrc_applied: every loop
+    (Simulation, the native model, the rigs) applies elements in railflex.compiled.in_apply_order,
+    which puts such elements last and keeps the given order otherwise."""
+    from railflex.compiled import in_apply_order
+
+    class El:
+        def __init__(self, name, last=False):
+            self.name = name
+            if last:
+                self.needs_other_forces = True
+
+    a, b, c, d = El("a", last=True), El("b"), El("c"), El("d", last=True)
+    assert [e.name for e in in_apply_order([a, b, c, d])] == ["b", "c", "a", "d"]
+    assert WheelRailContact.needs_other_forces is True

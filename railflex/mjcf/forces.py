@@ -58,7 +58,10 @@ metro with 45 passengers 42 us instead of 174 us).
 
 Optional hooks: ``reset(data)`` (called by ``Simulation.reset``: states that follow the
 pose), ``seat(vehicle, qpos)`` and ``static_context()`` (used by the static preloads, see
-:func:`railflex.mjcf.equilibrium.solve_preloads`).
+:func:`railflex.mjcf.equilibrium.solve_preloads`). Attribute ``needs_other_forces`` (true: the
+element reads the other elements' forces from ``qfrc_applied``, as the sub-stepped wheel-rail
+contact does): such elements are applied after all others
+(:func:`railflex.compiled.in_apply_order`, used by every loop that applies elements).
 """
 
 from __future__ import annotations

@@ -96,6 +96,7 @@ from railflex.compiled import (
     call_kernel,
     ctx_f64,
     ctx_i64,
+    in_apply_order,
     pack_arrays,
 )
 from railflex.errors import InputError, ModelError
@@ -290,6 +291,7 @@ def native_model(vehicle, *, duration: float, force_elements: Sequence = (), tra
     pf = np.zeros((n_steps, v.n_point_forces, 3))
     if point_forces is not None:
         pf[:] = np.asarray(point_forces(tt), float).reshape(n_steps, v.n_point_forces, 3)
+    force_elements = in_apply_order(force_elements)
     kernels = []
     for el in force_elements:
         k = el.compiled(v) if hasattr(el, "compiled") else None

@@ -121,9 +121,8 @@ def step_matched_factors(omega_dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(omega_dt, float)
     if np.any((x < 0) | (x >= np.pi)):
         raise ModelError(f"step_matched_factors: omega*dt expected in [0, pi), got max {float(np.max(x))}")
-    half = np.where(x > 0, np.sin(x / 2) / np.where(x > 0, x / 2, 1.0), 1.0)
-    full = np.where(x > 0, np.sin(x) / np.where(x > 0, x, 1.0), 1.0)
-    return 1.0 / half**2, 1.0 / full
+    # np.sinc(u) = sin(pi u) / (pi u): sin(x/2) / (x/2) and sin(x) / x, 1 at x = 0
+    return 1.0 / np.sinc(x / (2 * np.pi)) ** 2, 1.0 / np.sinc(x / np.pi)
 
 
 def add_carbody(spec: mujoco.MjSpec, params: VehicleParams, body: FlexibleBody | None,
@@ -152,7 +151,7 @@ def add_carbody(spec: mujoco.MjSpec, params: VehicleParams, body: FlexibleBody |
     soft = omega * opts.timestep <= SPLIT_DAMPING_LIMIT
     mass_f, damp_f = np.ones(n_modes), np.ones(n_modes)
     if opts.step_matched_modes and n_modes:
-        x = np.where(soft, opts.timestep * np.sqrt(np.diag(body.K_ee) * opts.modal_stiffness_scale / phys_mass), 0.0)
+        x = np.where(soft, opts.timestep * omega / np.sqrt(phys_mass), 0.0)  # omega above is sqrt(K), M = 1
         mass_f, damp_f = step_matched_factors(x)
     step_damping = phys_damping * damp_f
     # the explicit share of the damping, only on modes well inside the stability limit

@@ -91,6 +91,7 @@ import mujoco
 import numpy as np
 
 from railflex.actuators import piezo
+from railflex.compiled import in_apply_order
 from railflex.errors import InputError
 from railflex.mjcf import kernel
 from railflex.mjcf.health import HealthLimits, HealthMonitor, quiet_mujoco_warnings
@@ -234,7 +235,7 @@ class Simulation:
     def __init__(self, vehicle, *, force_elements: Sequence = (), compiled_elements: bool = True,
                  settle: bool | None = None, compiled_controller: bool = True,
                  start: Callable | None = None, health: HealthLimits | None = HealthLimits()) -> None:
-        self.force_elements = tuple(force_elements)
+        self.force_elements = in_apply_order(force_elements)
         self.compiled_elements = bool(compiled_elements)
         self.compiled_controller = bool(compiled_controller)
         for el in self.force_elements:

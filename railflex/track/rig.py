@@ -19,6 +19,7 @@ import numba
 import numpy as np
 
 import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
+from railflex.compiled import in_apply_order
 from railflex.errors import ModelError
 
 __all__ = ["Rig", "WheelsetData", "free_wheelset_rig", "seated_pose", "bogie_rig", "PrimarySuspension", "run",
@@ -318,7 +319,7 @@ def run(rig: Rig, elements, *, t_end: float, record_every: int = 10, data=None):
     outs: dict[str, list] = {}
     # the wheel-rail contact after the other elements: its sub-stepped normal force takes the
     # wheelsets' other forces from qfrc_applied (as in the vehicle's loop)
-    ordered = sorted(elements, key=lambda el: bool(getattr(el, "needs_other_forces", False)))
+    ordered = in_apply_order(elements)
     for step in range(n):
         mujoco.mj_kinematics(model, d)
         mujoco.mj_comPos(model, d)

@@ -292,19 +292,19 @@ def _contact_setup():
     return sim, {}, (lambda: metro_curve.make_controller(cfg, design, "observer", "regular", vehicle)), every
 
 
-def _controller_call_us(controller, vehicle, calls: int = 20000) -> float | None:
-    """CPU microseconds per call of the compiled controller alone: a compiled loop calls it
-    ``calls`` times with inputs of the vehicle's sizes (best of :data:`REPEATS`); None when the
-    controller has no compiled form. The per-step cost of the native step's controller is this
-    over the steps per controller period (its difference of two whole runs is within the
-    machine's noise)."""
+def _controller_call_us(controller, vehicle, calls: int = 20000) -> tuple[float | None, float]:
+    """(CPU microseconds per call of the compiled controller alone, its period s): a compiled
+    loop calls it ``calls`` times with inputs of the vehicle's sizes (best of :data:`REPEATS`);
+    None when the controller has no compiled form. The per-step cost of the native step's
+    controller is this over the steps per controller period (its difference of two whole runs
+    is within the machine's noise)."""
     import numba  # the timing loop is compiled on use (not cached: a bench run compiles it once)
 
     ctl = controller()
     ctl.reset()
     cc = ctl.compiled() if hasattr(ctl, "compiled") else None
     if cc is None:
-        return None
+        return None, float(ctl.dt)
     ns, nq, na = cc.sizes
     ns = ns if ns >= 0 else len(vehicle.sensors)
     nq = nq if nq >= 0 else vehicle.n_modes
@@ -325,7 +325,7 @@ def _controller_call_us(controller, vehicle, calls: int = 20000) -> float | None
         c0 = time.process_time()
         loop(calls, cc.address, y, q, qd, u, cc.context, float(ctl.dt))
         best = min(best, time.process_time() - c0)
-    return best / calls * 1e6
+    return best / calls * 1e6, float(ctl.dt)
 
 
 def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dict:
@@ -366,9 +366,8 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
     ref, nat, pas = min(ref_cpu) / n * 1e6, min(nat_cpu) / n * 1e6, min(passive_cpu) / n * 1e6
     rec = min(rec_cpu) / n * 1e6
     dt = float(sim.model.opt.timestep)
-    call_us = _controller_call_us(controller, sim.vehicle)
-    per_period = max(1, int(round(float(controller().dt) / dt)))
-    ctl_us = None if call_us is None else call_us / per_period
+    call_us, ctl_dt = _controller_call_us(controller, sim.vehicle)
+    ctl_us = None if call_us is None else call_us / max(1, int(round(ctl_dt / dt)))
     return {"reference_rtf": dt / ref * 1e6, "native_step_rtf": dt / nat * 1e6, "reference_us_per_step": ref,
             "native_us_per_step": nat, "native_passive_us_per_step": pas, "mujoco_us_per_step": mj_us,
             "forces_us_per_step": pas - mj_us, "controller_us_per_step": ctl_us,
