@@ -4,6 +4,8 @@ step_matched_modes), against closed forms of the continuous modal oscillator
 split half implicit (joint damping) / half explicit (an applied force at the start-of-step
 velocity), as the build splits the comfort-relevant modes."""
 
+import copy
+
 import mujoco
 import numpy as np
 import pytest
@@ -119,7 +121,7 @@ def test_vehicle_gets_matched_mass_and_linearisation_stays_physical(beam_pair):
     dadr = on.mode_dadr
     # exactly the modes with split damping (omega dt <= 0.3: below 48 Hz) get the larger mass
     grew = on.model.dof_armature[dadr] > off.model.dof_armature[dadr] * (1 + 1e-9)
-    omega_dt = H * np.sqrt(off.model.jnt_stiffness[off.model.dof_jntid[dadr]] / off.model.dof_armature[dadr])
+    omega_dt = H * np.sqrt(off.model.jnt_stiffness[off.model.dof_jntid[dadr]] / off.physical_mode_mass)
     np.testing.assert_array_equal(grew, omega_dt <= 0.3)
     assert 3 <= grew.sum() < len(dadr)
     np.testing.assert_array_equal(physical_vehicle(on).model.dof_armature[dadr], on.physical_mode_mass)
@@ -127,6 +129,38 @@ def test_vehicle_gets_matched_mass_and_linearisation_stays_physical(beam_pair):
     f_on = [mo.frequency_hz for mo in vehicle_modes(on)]
     f_off = [mo.frequency_hz for mo in vehicle_modes(off)]
     np.testing.assert_allclose(f_on, f_off, rtol=1e-7)
+
+
+def test_folded_damping_is_eulers_implicit_damping(beam_pair):
+    """The build folds the joints' implicit damping into their armature (M + dt D, with
+    MuJoCo's EULERDAMP off, railflex.mjcf.parts.fold_implicit_damping): plain mj_step then
+    follows the same trajectory as MuJoCo's own implicit damping (armature M, EULERDAMP on),
+    from a state exciting every mode; physical_vehicle unfolds it."""
+    v = beam_pair[True]
+    m = v.model
+    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    plain = copy.copy(m)
+    plain.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    plain.dof_armature[:] -= m.opt.timestep * m.dof_damping
+    assert np.all(plain.dof_armature[v.mode_dadr] < m.dof_armature[v.mode_dadr])
+    phys = physical_vehicle(v).model
+    assert not phys.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    rigid = np.setdiff1d(np.arange(m.nv), v.mode_dadr)
+    np.testing.assert_array_equal(phys.dof_armature[rigid], plain.dof_armature[rigid])
+    rng = np.random.default_rng(3)
+    runs = []
+    for model in (m, plain):
+        d = mujoco.MjData(model)
+        d.qpos[:] = v.qpos0
+        d.qvel[v.mode_dadr] = rng.normal(size=len(v.mode_dadr)) * 1e-3 if not runs else runs[0][2]
+        q0 = d.qvel[v.mode_dadr].copy()
+        for _ in range(400):
+            mujoco.mj_step(model, d)
+        runs.append((d.qpos.copy(), d.qvel.copy(), q0))
+    scale = np.abs(runs[1][1][v.mode_dadr]).max()
+    assert scale > 1e-6  # still moving
+    np.testing.assert_allclose(runs[0][0], runs[1][0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(runs[0][1], runs[1][1], rtol=0, atol=1e-10 * scale)
 
 
 def test_ride_state_space_is_the_physical_one(beam_pair):

@@ -63,10 +63,20 @@ def physical_vehicle(vehicle):
     """The vehicle with the physical continuous-time model: a copy whose modal joints carry
     the physical modal mass and (with the kernel's explicit share) the physical damping, i.e.
     without the numerical stiff-mode damping and the step matching of the build
-    (:mod:`railflex.mjcf.build`). The vehicle itself when it has no modal DOFs."""
-    if not vehicle.n_modes:
+    (:mod:`railflex.mjcf.build`), and every joint's armature without the step's implicit
+    damping folded into it (:func:`railflex.mjcf.parts.fold_implicit_damping`). The vehicle
+    itself when there is nothing to restore."""
+    m = vehicle.model
+    folded = bool(m.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+                  and m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    if not vehicle.n_modes and not (folded and np.any(m.dof_damping)):
         return vehicle
-    out = dataclasses.replace(vehicle, model=copy.copy(vehicle.model))
+    out = dataclasses.replace(vehicle, model=copy.copy(m))
+    if folded:  # the step's implicit damping out of the armature (parts.fold_implicit_damping)
+        out.model.dof_armature[:] = m.dof_armature - m.opt.timestep * m.dof_damping
+        out.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    if not vehicle.n_modes:
+        return out
     # joint damping = the physical damping less the kernel's explicit share
     out.model.dof_damping[out.mode_dadr] = out.physical_mode_damping - out.explicit_mode_damping
     out.model.dof_armature[out.mode_dadr] = out.physical_mode_mass
@@ -116,7 +126,10 @@ def state_jacobian(vehicle, qpos, qvel, aux, *, eps=1e-6, physical_damping=True,
 
 def static_equilibrium(vehicle, qpos, aux, *, tol=1e-9, max_iter=20, externals=(), fixed_dofs=()):
     """Newton iteration on ``qacc(qpos, 0) = 0`` (series elements relaxed). Returns (qpos, aux).
-    ``fixed_dofs``: dof indices held at their start values (supports)."""
+    ``fixed_dofs``: dof indices held at their start values (supports). On the physical model
+    (:func:`physical_vehicle`), as its Jacobian: the build's modal armature holds the step's
+    implicit damping, which would scale ``qacc`` but not the Jacobian."""
+    vehicle = physical_vehicle(vehicle)
     model = vehicle.model
     fixed = np.asarray(fixed_dofs, np.int64)
     data = mujoco.MjData(model)

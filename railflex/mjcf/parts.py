@@ -9,7 +9,8 @@ tendons). The physics of the modal chain and of the damping split is described i
 
 Public names: :func:`new_spec`, :class:`CarBodyPart`, :func:`add_carbody`,
 :func:`add_bogies`, :func:`add_wheelsets`, :class:`PiezoPart`, :func:`add_piezo`,
-:func:`add_piezo_tendon`, :func:`add_native_links`, :func:`compile_spec`.
+:func:`add_piezo_tendon`, :func:`add_native_links`, :func:`fold_implicit_damping`,
+:func:`compile_spec`.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from railflex.mjcf.options import BuildOptions
 from railflex.mjcf.vehicle import VehicleParams, bogie_positions, wheelset_positions
 
 __all__ = ["new_spec", "CarBodyPart", "add_carbody", "add_bogies", "add_wheelsets", "PiezoPart", "add_piezo",
-           "add_piezo_tendon", "add_native_links", "compile_spec"]
+           "add_piezo_tendon", "add_native_links", "fold_implicit_damping", "compile_spec"]
 
 MODES_PER_BODY = 6  # MuJoCo's limit of joints per body
 SPLIT_DAMPING_LIMIT = 0.3  # omega dt up to which the modal damping is split (railflex.mjcf.build)
@@ -285,8 +286,34 @@ def add_native_links(spec: mujoco.MjSpec, elements: Sequence, rigid_bodies: set[
     return tuple(native)
 
 
+def fold_implicit_damping(spec: mujoco.MjSpec) -> None:
+    """With the ``Euler`` integrator, put every joint's implicit damping into its armature:
+    MuJoCo's Euler step solves ``(M + dt diag(D)) qacc = f`` with the damping force ``-D qvel``
+    in ``f`` (its EULERDAMP); armature ``a + dt D`` with EULERDAMP off is the same matrix, so
+    the same step, without the second factorisation of the mass matrix in every step
+    (measured: mj_step of the metro vehicle 11.3 -> 8.5 us, of the beam vehicle 7.5 -> 6.6 us).
+    ``qacc`` of mj_forward is then the step's own acceleration (the end-of-step damping force
+    included) instead of the one at the start-of-step velocity. The EULERDAMP flag marks a
+    folded spec (folding twice is a no-op); :func:`railflex.mjcf.equilibrium.physical_vehicle`
+    unfolds for the continuous-time model."""
+    if spec.option.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+        return
+    if spec.option.disableflags & int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP):
+        return
+    if any(np.any(np.asarray(j.damping).ravel()[1:]) for j in spec.joints):
+        return  # a nonlinear damping term: not a constant matrix, MuJoCo's own step stays
+    h = float(spec.option.timestep)
+    for j in spec.joints:
+        d = float(np.asarray(j.damping).ravel()[0])
+        if d:
+            j.armature = float(j.armature + h * d)
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+
+
 def compile_spec(spec: mujoco.MjSpec, params: VehicleParams) -> mujoco.MjModel:
-    """Compile ``spec``; without constraints, MuJoCo's constraint solver is disabled."""
+    """Compile ``spec`` (its implicit damping folded first, :func:`fold_implicit_damping`);
+    without constraints, MuJoCo's constraint solver is disabled."""
+    fold_implicit_damping(spec)
     try:
         model = spec.compile()
     except Exception as exc:  # MuJoCo compile errors are ValueError with its message
