@@ -188,6 +188,13 @@ def _fastsim(a, b, xi_x, xi_y, spin, nforce, mu, gmod, c11, c22, c23, nx, ny):
 
 
 @numba.njit(cache=True)
+def scratch_size(tab, strips, nocol):
+    """Length of the float64 scratch of :func:`_contact_kernel_into` (the kernel's small work
+    arrays, carved from one block)."""
+    return 5 * 6 + 3 + 9 + 9 + 2 * nocol + 21 + tab.shape[3] + max(strips.shape[3], 1) + 6
+
+
+@numba.njit(cache=True)
 def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett,
                     xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden):
     """Adds the contact forces of the wheelsets to ``qfrc`` and writes the outputs (see
@@ -195,7 +202,20 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
     (0: explicit), sett[10]: the step h (s), sett[11:14]: gravity; wmass (nw, 19): mass, the
     3x3 body-frame inertia and its inverse of each wheelset; hidden (nw, 13): each wheelset's
     sub-stepping state (the last step's sub-step count, 0: none; the sub-steps' end velocity;
-    the chord velocity given to MuJoCo)."""
+    the chord velocity given to MuJoCo). Allocates its scratch: the compiled run loops call
+    :func:`_contact_kernel_into` with a scratch block of their context."""
+    scratch = np.zeros(scratch_size(tab, strips, out.shape[1]))
+    _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xpos, xmat, qvel,
+                         body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, scratch)
+
+
+@numba.njit(cache=True)
+def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett,
+                         xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, scratch):
+    """:func:`_contact_kernel` with its work arrays carved from ``scratch`` (at least
+    :func:`scratch_size` long): no allocation per call, and views of a context block (no
+    atomic reference counting, unlike arrays allocated here) -- measured: the reference counting of the
+    small arrays allocated per call took about a sixth of a metro step."""
     wh = 0.0
     hstep = 0.0
     nw = body_ids.shape[0]
@@ -204,20 +224,27 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
         hstep = sett[10]
     substep = wh > 0.0 and hstep > 0.0
     nocol = out.shape[1]
-    fe = np.zeros(6)
-    fo = np.zeros(6)
-    u = np.zeros(6)
-    v = np.zeros(6)
-    dx = np.zeros(6)
-    pos = np.zeros(3)
-    rot = np.zeros(9)
-    rd = np.zeros(9)
-    ofirst = np.zeros((2, nocol))
-    nomass = np.zeros(0)
-    work = np.empty((7, 3))
-    vals = np.empty(tab.shape[3])
-    sbuf = np.empty(strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1)
-    sres = np.empty(6)
+    scratch[:scratch_size(tab, strips, nocol)] = 0.0
+    fe = scratch[0:6]
+    fo = scratch[6:12]
+    u = scratch[12:18]
+    v = scratch[18:24]
+    dx = scratch[24:30]
+    pos = scratch[30:33]
+    rot = scratch[33:42]
+    rd = scratch[42:51]
+    c = 51
+    ofirst = scratch[c:c + 2 * nocol]  # (2, nocol) row-major
+    c += 2 * nocol
+    nomass = scratch[c:c]
+    work = scratch[c:c + 21]  # seven 3-vectors
+    c += 21
+    vals = scratch[c:c + tab.shape[3]]
+    c += tab.shape[3]
+    ns_buf = strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1
+    sbuf = scratch[c:c + ns_buf]
+    c += max(strips.shape[3], 1)
+    sres = scratch[c:c + 6]
     for iw in range(nw):
         b = body_ids[iw]
         dof = dof_adr[iw]
@@ -277,7 +304,7 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
                     ns = 64
                 for r in range(2):
                     for k in range(nocol):
-                        ofirst[r, k] = out[2 * iw + r, k]
+                        ofirst[r * nocol + k] = out[2 * iw + r, k]
             hs = hstep / ns
             for r in range(2):
                 flags |= int(out[2 * iw + r, 11])
@@ -308,7 +335,7 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
         # outputs: at the step's start (the recorded time, as the state), the flags of all sub-steps
         for r in range(2):
             for k in range(nocol):
-                out[2 * iw + r, k] = ofirst[r, k]
+                out[2 * iw + r, k] = ofirst[r * nocol + k]
             out[2 * iw + r, 11] = flags
 
 
@@ -341,7 +368,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     """One wheelset's contact forces at the pose (xp, R: position, row-major rotation) and
     velocity ``qv`` (MuJoCo's free-joint velocity: linear in the world, angular in the body
     frame): generalised forces into ``fe`` (6), outputs into rows 2 iw, 2 iw + 1 of ``out``;
-    ``work`` (7, 3), ``vals``, ``sbuf``, ``sres``: scratch (see :func:`_contact_kernel`);
+    ``work`` (21: seven 3-vectors), ``vals``, ``sbuf``, ``sres``: scratch (see :func:`_contact_kernel`);
     ``newton``: iterations of the arc-length projection from ``s_state[iw]``. Returns the
     largest patch normal frequency squared (1/s^2) if ``wm`` (mass, inertia, inverse
     inertia) is given, else 0."""
@@ -352,13 +379,13 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     strip = sett[8] > 0.5 and strips.shape[3] >= 3
     scorr = sett[8] < 1.5  # 1: strip with the Hertz correction, 2: without
     sdy = tpar[9]
-    o = work[0]
-    t = work[1]
-    lat = work[2]
-    nrm = work[3]
-    tw = work[4]
-    latw = work[5]
-    nrmw = work[6]
+    o = work[0:3]
+    t = work[3:6]
+    lat = work[6:9]
+    nrm = work[9:12]
+    tw = work[12:15]
+    latw = work[15:18]
+    nrmw = work[18:21]
     length = (track.shape[0] - 1) * tds
     om2max = 0.0
     px, py, pz = xp[0], xp[1], xp[2]
@@ -763,12 +790,12 @@ def _strip_patch(buf, sdy, dv, b_hertz, rad, gam_c, nforce, xi_x, xi_y, spin, om
 def _contact_cfunc_body(t, qpos, qvel, xpos, xmat, qfrc, nq, nv, nbody, ctx):
     scal = ctx_f64(ctx, 3, 1)
     out = ctx_f64(ctx, 9, 2)
-    _contact_kernel(ctx_f64(ctx, 0, 4), ctx_f64(ctx, 12, 4), ctx_f64(ctx, 13, 2), ctx_f64(ctx, 1, 1),
-                    ctx_f64(ctx, 2, 2), scal[0], ctx_f64(ctx, 4, 2),
-                    scal[1], scal[2], ctx_f64(ctx, 5, 1), numba.carray(xpos, (nbody, 3)),
-                    numba.carray(xmat, (nbody, 9)), numba.carray(qvel, (nv,)), ctx_i64(ctx, 6, 1),
-                    ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 1), numba.carray(qfrc, (nv,)), out, ctx_f64(ctx, 14, 2),
-                    ctx_f64(ctx, 15, 2))
+    _contact_kernel_into(ctx_f64(ctx, 0, 4), ctx_f64(ctx, 12, 4), ctx_f64(ctx, 13, 2), ctx_f64(ctx, 1, 1),
+                         ctx_f64(ctx, 2, 2), scal[0], ctx_f64(ctx, 4, 2),
+                         scal[1], scal[2], ctx_f64(ctx, 5, 1), numba.carray(xpos, (nbody, 3)),
+                         numba.carray(xmat, (nbody, 9)), numba.carray(qvel, (nv,)), ctx_i64(ctx, 6, 1),
+                         ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 1), numba.carray(qfrc, (nv,)), out, ctx_f64(ctx, 14, 2),
+                         ctx_f64(ctx, 15, 2), ctx_f64(ctx, 16, 1))
     bits = 0
     for r in range(out.shape[0]):
         bits |= int(out[r, 11])

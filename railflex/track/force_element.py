@@ -25,7 +25,7 @@ import numpy as np
 from railflex.compiled import CompiledKernel, pack_arrays
 from railflex.errors import ModelError
 from railflex.track.contact import WHEEL_OUTPUTS, ContactOptions, table_parameters, track_arrays
-from railflex.track.contact_kernel import _contact_cfunc, _contact_kernel
+from railflex.track.contact_kernel import _contact_cfunc, _contact_kernel, scratch_size
 from railflex.track.strip_contact import creep_coefficients, strip_data
 from railflex.track.contact_geometry import ContactTable, build_contact_table
 
@@ -245,9 +245,10 @@ class WheelRailContact:
         self._scal = np.array([self.track.ds, self.track.irr_s0, self.track.irr_ds])
         self._fcount = np.zeros(4, np.int64)
         self._ftime = np.zeros(4)
+        scratch = np.zeros(int(scratch_size(self._tab, self._strips, self.out.shape[1])))
         arrays = (self._tab, self._tpar, self.track.track, self._scal, self.track.irr, self._sett, self._bids,
                   self._dofs, self.s_state, self.out, self._fcount, self._ftime, self._strips, self._ccoef,
-                  self._wmass, self._hidden)
+                  self._wmass, self._hidden, scratch)
         flat = self.out.reshape(-1)
         if not np.shares_memory(flat, self.out):  # pragma: no cover - out is allocated contiguous
             raise ModelError(f"WheelRailContact '{self.name}': output buffer is not contiguous")
