@@ -59,12 +59,13 @@ import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 from railflex.errors import ModelError
 
 __all__ = ["KERNEL_SIGNATURE", "CompiledKernel", "pack_arrays", "ctx_f64", "ctx_i64", "address_f64",
-           "address_i64", "call_kernel", "CONTROLLER_SIGNATURE", "CompiledController", "call_controller",
+           "address_i64", "bare", "call_kernel", "CONTROLLER_SIGNATURE", "CompiledController", "call_controller",
            "in_apply_order"]
 
 
@@ -157,6 +158,35 @@ def address_i64(typingctx, addr):
         return builder.inttoptr(args[0], ir.IntType(64).as_pointer())
 
     return sig, codegen
+
+
+@intrinsic
+def bare(typingctx, a):
+    """In compiled code: the array ``a`` (or every array of the tuple ``a``) as a view with no
+    reference count (meminfo and parent NULL), same data, shape and strides. Hot loops rebind
+    the arrays they were called with (``qpos = bare(qpos)``): numba counts references of
+    arrays passed on to non-inlined functions with atomic operations, which cost 6-17 % of a
+    vehicle step (perf); views without a meminfo skip them. The caller keeps the arrays
+    alive (they are its arguments)."""
+    def is_array(t):
+        return isinstance(t, types.Array)
+
+    if not (is_array(a) or (isinstance(a, types.BaseTuple) and all(is_array(t) for t in a))):
+        return None
+
+    def strip(context, builder, ty, val):
+        ary = context.make_array(ty)(context, builder, value=val)
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        ary.parent = cgutils.get_null_value(ary.parent.type)
+        return ary._getvalue()
+
+    def codegen(context, builder, signature, args):
+        if is_array(a):
+            return strip(context, builder, a, args[0])
+        vals = [strip(context, builder, t, builder.extract_value(args[0], i)) for i, t in enumerate(a)]
+        return context.make_tuple(builder, a, vals)
+
+    return a(a), codegen
 
 
 def ctx_f64(ctx, k, ndim):  # pragma: no cover - replaced by the overload below in compiled code

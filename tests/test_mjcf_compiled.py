@@ -167,3 +167,32 @@ def test_metro_with_contact_compiled_speedup(metro_body):
         cpu[compiled] = (time.process_time() - t0) / 3000 * 1e6
     speedup = cpu[False] / cpu[True]
     assert speedup > 1.5, f"compiled {cpu[True]:.1f} us/step, Python {cpu[False]:.1f} us/step"
+
+
+def test_bare_views_share_data_shape_and_strides():
+    # railflex.compiled.bare: the same array (or every array of a tuple) without its reference
+    # count; a strided view keeps its strides, writes reach the caller's array
+    from railflex.compiled import bare
+
+    @numba.njit
+    def use(a, pair):
+        b = bare(a)
+        x, ix = bare(pair)
+        b[1, 0] = -1.0
+        x[2] = 7.0
+        return b.shape[0], b.shape[1], b.strides[0], b.strides[1], b.sum(), ix[3]
+
+    base = np.arange(24.0).reshape(4, 6)
+    a = base[::2, 1::2]  # not contiguous
+    x, ix = np.zeros(3), np.arange(5)
+    n0, n1, s0, s1, total, i3 = use(a, (x, ix))
+    assert (n0, n1, s0, s1) == (2, 3, a.strides[0], a.strides[1])
+    assert base[2, 1] == -1.0 and x[2] == 7.0 and i3 == 3
+    assert total == pytest.approx(a.sum())
+
+    @numba.njit
+    def scalar(v):
+        return bare(v)
+
+    with pytest.raises(numba.core.errors.TypingError):
+        scalar(1.0)

@@ -28,7 +28,7 @@ from numba.core import types
 from numba.extending import intrinsic
 
 import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
-from railflex.compiled import address_f64, call_controller, call_kernel
+from railflex.compiled import address_f64, bare, call_controller, call_kernel
 
 __all__ = ["TABLE_FIELDS", "compute_forces", "piezo_forces", "run_loop", "mj_step_address", "mj_function_address", "make_work",
            "floor_kinematics", "record_state", "record_outputs", "native_loop"]
@@ -555,6 +555,16 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     engine) and
     writes ``clip(u, vmin, vmax)`` to ``ctrl`` (held until the next call). Runs without the
     GIL: independent simulations can run in parallel threads."""
+    # views without reference counts for the calls in the loop (railflex.compiled.bare)
+    qpos, qvel, qacc, qfrc, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate = bare(
+        (qpos, qvel, qacc, qfrc, aux, presc_seq, pf_seq)) + (bare(tab), bare(work)) + bare((el_out, aux_rate))
+    ctrl, act_G, act_fv, act_k, sen_C, fp_r, fp_phi = bare((ctrl, act_G, act_fv, act_k, sen_C, fp_r, fp_phi))
+    r_t, r_qpos, r_qvel, r_fpos, r_fvel, r_facc, r_el, r_volt, r_aforce, r_stroke, r_sens = bare(
+        (r_t, r_qpos, r_qvel, r_fpos, r_fvel, r_facc, r_el, r_volt, r_aforce, r_stroke, r_sens))
+    ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls = bare((ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls))
+    ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext = bare(
+        (ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext))
+    ctl_addr, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax = bare((ctl_addr, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax))
     m_qadr = tab[5]
     m_dadr = tab[6]
     nm = m_qadr.shape[0]
@@ -670,10 +680,19 @@ def native_loop(step_addr, mp, dp, n, dt, t0, s0, rec_every, rec_i0, qpos, qvel,
     without the GIL (a ThreadPoolExecutor runs independent native models in parallel).
     :mod:`railflex.mjcf.native_run` is the Python side. Lives here, beside the recording
     helpers, so numba's disk cache (which checks a function's own file) sees their changes."""
+    # views without reference counts for the calls in the loop (railflex.compiled.bare)
+    qpos, qvel, qacc, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity = bare(
+        (qpos, qvel, qacc, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity))
+    nl_id, nl_k, nl_d, nl_Ls, m_qadr, m_dadr, fp_r, fp_phi = bare((nl_id, nl_k, nl_d, nl_Ls, m_qadr, m_dadr, fp_r,
+                                                                   fp_phi))
+    ctrl, act_G, act_fv, act_k, sen_C = bare((ctrl, act_G, act_fv, act_k, sen_C))
+    r_t, r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens = bare(
+        (r_t, r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens))
     ri = rec_i0
     nrec = r_t.shape[0]
     fk_S = np.empty((3, 3))
     fk_T = np.empty((8, 3))
+    fk_S, fk_T = bare((fk_S, fk_T))
     for s in range(n):
         record = ((s0 + s) % rec_every == 0) and ri < nrec
         if record:
