@@ -197,3 +197,22 @@ def test_error_cases(beam):
     fb.add_mass(50, 1.0, (1, 1, 1))
     with pytest.raises(ModelError, match="mechanism|zero-energy|singular"):
         reduce_model(fb.build(), masters=None, n_modes=3, guyan=False)
+
+
+def test_node_positions_match_a_plain_lookup():
+    # railflex.flexbody.model.node_positions (FEModel.node_index, FlexibleBody.node_index): the
+    # positions of ids in an unsorted id list, any order and repeats, unknown ids reported
+    from types import SimpleNamespace
+
+    from railflex.flexbody.model import node_positions
+
+    rng = np.random.default_rng(5)
+    ids = rng.permutation(np.arange(1000, 3000, 7))
+    owner = SimpleNamespace(node_ids=ids)
+    want = rng.choice(ids, 50)
+    idx, missing = node_positions(owner, np.r_[want, want[:3]])
+    lookup = {int(v): i for i, v in enumerate(ids)}
+    assert idx.tolist() == [lookup[int(v)] for v in np.r_[want, want[:3]]] and missing == []
+    _, missing = node_positions(owner, [ids[0], 1001, 999999])
+    assert missing == [1001, 999999]
+    assert node_positions(SimpleNamespace(node_ids=np.zeros(0, np.int64)), [3])[1] == [3]

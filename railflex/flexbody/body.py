@@ -41,6 +41,7 @@ import numpy as np
 
 from railflex.errors import ModelError
 from railflex.files import file_error, printable, read_npz
+from railflex.flexbody.model import node_positions
 
 __all__ = ["FlexibleBody", "FORMAT_VERSION", "MODE_KINDS", "MODE_LABELS"]
 
@@ -207,12 +208,10 @@ class FlexibleBody:
 
     def node_index(self, node_ids) -> np.ndarray:
         """Positions of the given node ids among the kept nodes (ModelError if not kept)."""
-        lookup = {int(v): i for i, v in enumerate(self.node_ids)}
-        ids = np.atleast_1d(np.asarray(node_ids, dtype=np.int64))
-        missing = [int(v) for v in ids if int(v) not in lookup]
+        idx, missing = node_positions(self, node_ids)
         if missing:
             raise ModelError(f"body '{self.name}': node ids not among kept nodes: {missing[:10]}")
-        return np.array([lookup[int(v)] for v in ids], dtype=np.int64)
+        return idx
 
     def nearest_node(self, point) -> int:
         """Id of the kept node nearest to ``point`` (3,) m."""

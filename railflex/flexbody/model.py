@@ -29,11 +29,30 @@ __all__ = [
     "PointMass",
     "FEModel",
     "global_dofs",
+    "node_positions",
 ]
 
 DOFS_PER_NODE = 6
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
 SI_UNITS: Mapping[str, str] = MappingProxyType({"length": "m", "mass": "kg", "time": "s"})
+
+
+def node_positions(owner, node_ids) -> tuple[np.ndarray, list[int]]:
+    """(positions of ``node_ids`` among ``owner.node_ids``, the ids not found) for an immutable
+    owner (FEModel, FlexibleBody): a binary search in the owner's sorted ids, kept on the owner
+    after the first call (a Python dict of all nodes per call cost 0.25 ms on the metro car
+    body, and building a vehicle looks up every attachment node)."""
+    order = owner.__dict__.get("_node_order")
+    if order is None:
+        order = np.argsort(owner.node_ids, kind="stable")
+        object.__setattr__(owner, "_node_order", order)
+    known = owner.node_ids[order]
+    ids = np.atleast_1d(np.asarray(node_ids, dtype=np.int64)).ravel()
+    if known.size == 0:
+        return np.zeros(0, np.int64), [int(v) for v in ids]
+    at = np.minimum(np.searchsorted(known, ids), known.size - 1)
+    found = known[at] == ids
+    return order[at].astype(np.int64), [int(v) for v in ids[~found]]
 
 
 @dataclass(frozen=True)
@@ -150,12 +169,10 @@ class FEModel:
 
     def node_index(self, node_ids) -> np.ndarray:
         """Positions of the given external node ids (raises ModelError for unknown ids)."""
-        lookup = {int(n): i for i, n in enumerate(self.node_ids)}
-        ids = np.atleast_1d(np.asarray(node_ids, dtype=np.int64))
-        missing = [int(n) for n in ids if int(n) not in lookup]
+        idx, missing = node_positions(self, node_ids)
         if missing:
             raise ModelError(f"node ids not in model '{self.name}': {missing[:10]}")
-        return np.array([lookup[int(n)] for n in ids], dtype=np.int64)
+        return idx
 
     def dof_index(self, node_ids, dofs: tuple[int, ...] = (0, 1, 2, 3, 4, 5)) -> np.ndarray:
         """Global DOF numbers of the given node ids and local DOFs (node-major order)."""
