@@ -166,8 +166,10 @@ def bare(typingctx, a):
     reference count (meminfo and parent NULL), same data, shape and strides. Hot loops rebind
     the arrays they were called with (``qpos = bare(qpos)``): numba counts references of
     arrays passed on to non-inlined functions with atomic operations, which cost 6-17 % of a
-    vehicle step (perf); views without a meminfo skip them. The caller keeps the arrays
-    alive (they are its arguments)."""
+    vehicle step (perf); views without a meminfo skip them. Only for arrays that outlive the
+    view's use, such as the function's own arguments (the caller holds them): never for an
+    array allocated in the same function, which numba frees after its last use, leaving the
+    view dangling."""
     def is_array(t):
         return isinstance(t, types.Array)
 

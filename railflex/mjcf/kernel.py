@@ -464,17 +464,29 @@ def floor_kinematics(qpos, qvel, qacc, cb_qadr, cb_dadr, m_qadr, m_dadr, fp_r, f
     loc_v = T[6]
     loc_a = T[7]
     for p in range(fp_r.shape[0]):
-        for i in range(3):
-            s = fp_r[p, i]
-            sv = 0.0
-            sa = 0.0
-            for k in range(nm):
-                s += fp_phi[p, i, k] * qpos[m_qadr[k]]
-                sv += fp_phi[p, i, k] * qvel[m_dadr[k]]
-                sa += fp_phi[p, i, k] * qacc[m_dadr[k]]
-            r[i] = s
-            u[i] = sv
-            ua[i] = sa
+        # the modal sums, each modal coordinate read once for the three components
+        s0, s1, s2 = fp_r[p, 0], fp_r[p, 1], fp_r[p, 2]
+        v0 = v1 = v2 = 0.0
+        a0 = a1 = a2 = 0.0
+        for k in range(nm):
+            qk = qpos[m_qadr[k]]
+            vk = qvel[m_dadr[k]]
+            ak = qacc[m_dadr[k]]
+            f0 = fp_phi[p, 0, k]
+            f1 = fp_phi[p, 1, k]
+            f2 = fp_phi[p, 2, k]
+            s0 += f0 * qk
+            s1 += f1 * qk
+            s2 += f2 * qk
+            v0 += f0 * vk
+            v1 += f1 * vk
+            v2 += f2 * vk
+            a0 += f0 * ak
+            a1 += f1 * ak
+            a2 += f2 * ak
+        r[0], r[1], r[2] = s0, s1, s2
+        u[0], u[1], u[2] = v0, v1, v2
+        ua[0], ua[1], ua[2] = a0, a1, a2
         _cross(w, r, t1)
         for i in range(3):
             loc_v[i] = t1[i] + u[i]
@@ -572,6 +584,7 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     nrec = r_t.shape[0]
     fk_S = np.empty((3, 3))
     fk_T = np.empty((8, 3))
+    fk_q = np.empty(nm)
     ctl_fn = ctl_addr[0]
     n_act = ctl_u.shape[0]
     n_s = ctl_y.shape[0]
@@ -615,7 +628,7 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
             record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, qacc,
                            m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi, ctrl, act_G, act_fv, act_k, sen_C,
                            r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens,
-                           fk_S, fk_T)
+                           fk_S, fk_T, fk_q)
             ri += 1
     return ri
 
@@ -631,13 +644,15 @@ def record_state(ri, t, qpos, qvel, r_t, r_qpos, r_qvel):
 @numba.njit(cache=True, nogil=True)
 def record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, qacc,
                    m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi, ctrl, act_G, act_fv, act_k, sen_C,
-                   r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens, fk_S, fk_T):
+                   r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens, fk_S, fk_T,
+                   fk_q):
     """Record ``ri``, after the step (whose start state :func:`record_state` put in ``r_qpos[ri]``,
     ``r_qvel[ri]``): the built-in element outputs ``el_out`` of the step, then the native tendon
     links' forces (MuJoCo's tendon state, which ``mj_step`` computed at the step start), the
     outputs of the compiled force-element kernels (addresses ``ext_oaddr``, lengths
     ``ext_olen``), the floor kinematics with the step's ``qacc``, the actuators' stroke, held
-    voltage ``ctrl`` and force, and the sensors. The reference loop (:func:`run_loop`) and the
+    voltage ``ctrl`` and force, and the sensors (``fk_S``, ``fk_T``, ``fk_q`` (n_modes,): scratch).
+    The reference loop (:func:`run_loop`) and the
     native loop (:func:`native_loop`) both record through this one function."""
     nk = el_out.shape[0]
     nm = m_qadr.shape[0]
@@ -653,17 +668,20 @@ def record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl
         o += ext_olen[j]
     floor_kinematics(r_qpos[ri], r_qvel[ri], qacc, cb_qadr, cb_dadr, m_qadr, m_dadr, fp_r, fp_phi,
                      r_fpos[ri], r_fvel[ri], r_facc[ri], fk_S, fk_T)
+    q = fk_q  # the modal coordinates of the step start, gathered once
+    for k in range(nm):
+        q[k] = r_qpos[ri, m_qadr[k]]
     for j in range(act_G.shape[0]):
         st = 0.0
         for k in range(nm):
-            st += act_G[j, k] * r_qpos[ri, m_qadr[k]]
+            st += act_G[j, k] * q[k]
         r_stroke[ri, j] = st
         r_volt[ri, j] = ctrl[j]
         r_aforce[ri, j] = act_fv[j] * ctrl[j] - act_k[j] * st
     for j in range(sen_C.shape[0]):
         y = 0.0
         for k in range(nm):
-            y += sen_C[j, k] * r_qpos[ri, m_qadr[k]]
+            y += sen_C[j, k] * q[k]
         r_sens[ri, j] = y
 
 
@@ -692,7 +710,7 @@ def native_loop(step_addr, mp, dp, n, dt, t0, s0, rec_every, rec_i0, qpos, qvel,
     nrec = r_t.shape[0]
     fk_S = np.empty((3, 3))
     fk_T = np.empty((8, 3))
-    fk_S, fk_T = bare((fk_S, fk_T))
+    fk_q = np.empty(m_qadr.shape[0])
     for s in range(n):
         record = ((s0 + s) % rec_every == 0) and ri < nrec
         if record:
@@ -702,6 +720,6 @@ def native_loop(step_addr, mp, dp, n, dt, t0, s0, rec_every, rec_i0, qpos, qvel,
             record_outputs(ri, el_out, ext_oaddr, ext_olen, ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls, qacc,
                            m_qadr, m_dadr, cb_qadr, cb_dadr, fp_r, fp_phi, ctrl, act_G, act_fv, act_k, sen_C,
                            r_qpos, r_qvel, r_el, r_ext, r_fpos, r_fvel, r_facc, r_volt, r_aforce, r_stroke, r_sens,
-                           fk_S, fk_T)
+                           fk_S, fk_T, fk_q)
             ri += 1
     return ri

@@ -489,7 +489,7 @@ class Simulation:
         qfrc = np.zeros(m.nv)
         nl_Ls = m.tendon_lengthspring[v.nl_id, 0].copy() if v.nl_id.size else np.zeros(0)
         no_ext, no_rec = np.zeros(0, np.int64), np.zeros((nrec, 0))  # element outputs: ``extra``, from Python
-        scratch = (np.empty((3, 3)), np.empty((8, 3)))
+        scratch = (np.empty((3, 3)), np.empty((8, 3)), np.empty(v.n_modes))  # kernel.record_outputs
         for k in range(n):
             t = t0 + k * dt
             kernel.compute_forces(v.tables, d.qpos, d.qvel, self.aux, presc[k], pf[k], qfrc, aux_rate, el_out, v.work, dt)
