@@ -151,3 +151,43 @@ def test_elements_reading_the_other_forces_are_applied_last():
     a, b, c, d = El("a", last=True), El("b"), El("c"), El("d", last=True)
     assert [e.name for e in in_apply_order([a, b, c, d])] == ["b", "c", "a", "d"]
     assert WheelRailContact.needs_other_forces is True
+
+
+def test_linearisation_sees_the_continuous_contact_force():
+    # the sub-stepped contact's apply() is a time step's discrete force (it lands MuJoCo's step on
+    # the sub-stepped pose); the continuous-time evaluations (equilibrium.accelerations: the
+    # linearisation, the static solution) take the explicit law through its continuous_context()
+    from railflex.mjcf.equilibrium import accelerations, state_jacobian
+    from railflex.scenarios import metro_curve
+    from railflex.scenarios.metro_common import build_design
+
+    cfg = metro_curve.MetroCurveConfig(timestep=1e-3, output_rate_hz=500.0, cases=("regular",),
+                                       variants=("uncontrolled",))
+    vehicle, sim, _ = metro_curve.rolling_simulation(cfg, build_design(cfg.control))
+    v = sim.vehicle
+    contact = sim.force_elements[0]
+    assert contact.settings.normal == "substep"
+    state = (v.qpos0, v.qvel0, v.aux0)
+    d = mujoco.MjData(v.model)
+    acc_sub, _ = accelerations(v, d, *state, externals=[contact])
+    A_sub = state_jacobian(v, *state, externals=[contact])
+    theta = contact._sett[9]
+    contact._sett[9] = 0.0  # the explicit contact
+    try:
+        acc_exp, _ = accelerations(v, d, *state, externals=[contact])
+        A_exp = state_jacobian(v, *state, externals=[contact])
+        # what apply() gives in a step: the explicit and the sub-stepped forces differ
+        d.qpos[:], d.qvel[:] = v.qpos0, v.qvel0
+        mujoco.mj_kinematics(v.model, d)
+        mujoco.mj_comPos(v.model, d)
+        d.qfrc_applied[:] = 0.0
+        contact.apply(v, d, 0.0)
+        f_exp = d.qfrc_applied.copy()
+    finally:
+        contact._sett[9] = theta
+    contact.reset(d)
+    d.qfrc_applied[:] = 0.0
+    contact.apply(v, d, 0.0)
+    assert np.abs(d.qfrc_applied - f_exp).max() > 1e-3 * np.abs(f_exp).max()
+    np.testing.assert_array_equal(acc_sub, acc_exp)
+    np.testing.assert_allclose(A_sub, A_exp, rtol=0, atol=1e-9 * np.abs(A_exp).max())

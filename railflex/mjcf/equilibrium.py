@@ -20,6 +20,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from railflex.compiled import in_apply_order
 from railflex.errors import ModelError
 from railflex.mjcf.elements import Bushing, Link
 from railflex.mjcf.kernel import TABLE_FIELDS
@@ -31,7 +32,9 @@ _LINK_PRELOAD = TABLE_FIELDS.index("li_F0")
 
 
 def accelerations(vehicle, data, qpos, qvel, aux, *, t=0.0, presc=None, pforce=None, ctrl=None, externals=()):
-    """``(qacc (nv,), aux_rate (n_series,))`` at the given state (data is overwritten)."""
+    """``(qacc (nv,), aux_rate (n_series,))`` at the given state (data is overwritten): the
+    continuous-time right-hand side (externals in their ``continuous_context()`` if they have
+    one, applied in :func:`railflex.compiled.in_apply_order`)."""
     model = vehicle.model
     data.qpos[:] = qpos
     data.qvel[:] = qvel
@@ -47,8 +50,12 @@ def accelerations(vehicle, data, qpos, qvel, aux, *, t=0.0, presc=None, pforce=N
     if externals:
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
-        for el in externals:
-            el.apply(vehicle, data, t)
+        with contextlib.ExitStack() as stack:
+            for el in externals:  # the continuous force law (e.g. of a sub-stepped contact)
+                if hasattr(el, "continuous_context"):
+                    stack.enter_context(el.continuous_context())
+            for el in in_apply_order(externals):
+                el.apply(vehicle, data, t)
     mujoco.mj_forward(model, data)
     return data.qacc.copy(), rate
 

@@ -58,7 +58,11 @@ metro with 45 passengers 42 us instead of 174 us).
 
 Optional hooks: ``reset(data)`` (called by ``Simulation.reset``: states that follow the
 pose), ``seat(vehicle, qpos)`` and ``static_context()`` (used by the static preloads, see
-:func:`railflex.mjcf.equilibrium.solve_preloads`). Attribute ``needs_other_forces`` (true: the
+:func:`railflex.mjcf.equilibrium.solve_preloads`), ``continuous_context()`` (active while
+:func:`railflex.mjcf.equilibrium.accelerations` evaluates the continuous-time right-hand
+side, for the linearisation and the static solution: an element whose ``apply`` is a time
+step's discrete force, as the sub-stepped wheel-rail contact's, gives its continuous force
+there). Attribute ``needs_other_forces`` (true: the
 element reads the other elements' forces from ``qfrc_applied``, as the sub-stepped wheel-rail
 contact does): such elements are applied after all others
 (:func:`railflex.compiled.in_apply_order`, used by every loop that applies elements).

@@ -308,14 +308,26 @@ class WheelRailContact:
         irregularity under each wheel: fade the irregularities in ahead of the vehicle
         (``Irregularities.faded``) for a start without transient."""
         saved = self.track
-        theta = self._sett[9]
         self.track = dataclasses.replace(saved, irr=np.zeros((2, 4)), irr_s0=0.0,
                                          irr_ds=max(saved.length, 1.0))
-        self._sett[9] = 0.0  # static forces: explicit (the sub-stepped force is a time step's)
+        try:
+            with self.continuous_context():  # static forces: explicit
+                yield self
+        finally:
+            self.track = saved
+
+    @contextlib.contextmanager
+    def continuous_context(self):
+        """Within the context :meth:`apply` gives the continuous contact force (the explicit
+        law) also when the contact is sub-stepped, whose force is the one that lands a time
+        step on the sub-stepped pose: for the continuous-time evaluations
+        (:func:`railflex.mjcf.equilibrium.accelerations`: linearisation, static equilibrium).
+        The sub-stepping's velocity state is left alone."""
+        theta = self._sett[9]
+        self._sett[9] = 0.0
         try:
             yield self
         finally:
-            self.track = saved
             self._sett[9] = theta
 
     def static_state(self, wheel_load_n: float) -> tuple[float, float]:
