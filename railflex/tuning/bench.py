@@ -108,7 +108,7 @@ from railflex.errors import ModelError
 from railflex.flexbody.library import build_body
 from railflex.mjcf.build import BuildOptions
 from railflex.mjcf.native import native_simulation
-from railflex.mjcf.native_batch import rollout_batch, step_native
+from railflex.mjcf.native_batch import full_state, rollout_batch, step_native
 from railflex.mjcf.native_run import native_run
 from railflex.mjcf.simulate import Simulation
 from railflex.mjcf.track_excitation import track_input
@@ -284,8 +284,8 @@ def _beam_setup(duration: float):
             (lambda: beam_vehicle.make_controller(cfg, design, "observer", vehicle)), every)
 
 
-def _contact_setup():
-    cfg = resolve_config("metro-curve")
+def _contact_setup(overrides=()):
+    cfg = resolve_config("metro-curve", overrides=tuple(overrides))
     design = metro_common.build_design(cfg.control)
     vehicle, sim, _ = metro_curve.rolling_simulation(cfg, design)
     every = max(1, int(round(1.0 / (cfg.output_rate_hz * cfg.timestep))) // 2)
@@ -380,10 +380,12 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
 def native_step_bench(duration: float = 2.0, *, contact: bool = True) -> dict:
     """The native step (:mod:`railflex.mjcf.native`) against the reference loop, side by side:
     the controlled beam vehicle and (``contact``) the controlled metro vehicle on the wheel-rail
-    contact (:func:`_native_vs_reference`)."""
+    contact, at metro-curve's 0.5 ms (explicit contact) and at 1 ms (sub-stepped contact,
+    ``metro_contact_1ms``) (:func:`_native_vs_reference`)."""
     out = {"beam_vehicle": _native_vs_reference(*_beam_setup(duration), duration)}
     if contact:
         out["metro_contact"] = _native_vs_reference(*_contact_setup(), min(duration, 1.0))
+        out["metro_contact_1ms"] = _native_vs_reference(*_contact_setup(METRO_1MS), min(duration, 1.0))
     return out
 
 
@@ -392,7 +394,9 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
     (:func:`railflex.mjcf.native_batch.rollout_batch`): wall time on 1 and 2 threads
     (interleaved, best of 2 each), the speed-up, and the per-vehicle CPU cost per step in the
     batch against one :func:`~railflex.mjcf.native_batch.step_native` run (no recording but the
-    states). Wall-clock figures depend on a free second core (``load_avg`` is recorded)."""
+    states). Wall-clock figures depend on a free second core (``load_avg`` is recorded);
+    ``plain_mujoco_speedup_2_threads``: the same batch of the vehicle's plain MuJoCo model (no
+    railflex forces), interleaved, is what this machine gives MuJoCo itself."""
 
     sim, inputs, controller, _ = _beam_setup(duration)
     n = int(round(duration / float(sim.model.opt.timestep)))
@@ -401,7 +405,20 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
         return [native_simulation(sim, duration, controller=controller(), **inputs) for _ in range(n_batch)]
 
     rollout_batch(batch()[:2], 10, nthread=2)  # warm-up
+    plain = sim.vehicle.model  # the same vehicle without railflex's forces: MuJoCo's own scaling
+    plain_init = np.array([full_state(plain, mujoco.MjData(plain))] * n_batch)
+
+    def plain_rollout(nthread):
+        from mujoco import rollout
+
+        datas = [mujoco.MjData(plain) for _ in range(nthread)]
+        if nthread == 1:
+            return rollout.rollout([plain] * n_batch, datas[0], plain_init, nstep=n)
+        with rollout.Rollout(nthread=nthread) as pool:
+            return pool.rollout([plain] * n_batch, datas, plain_init, nstep=n)
+
     wall: dict[int, list] = {1: [], 2: []}
+    plain_wall: dict[int, list] = {1: [], 2: []}
     cpu1 = []
     for _ in range(2):
         for nthread in (1, 2):
@@ -410,6 +427,7 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
             wall[nthread].append(w)
             if nthread == 1:
                 cpu1.append(c)
+            plain_wall[nthread].append(_cpu(plain_rollout, nthread)[2])
     single = []
     for _ in range(2):
         nm = native_simulation(sim, duration, controller=controller(), **inputs)
@@ -418,7 +436,9 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
         single.append(c)
     per_vehicle = min(cpu1) / n_batch / n * 1e6
     return {"n_batch": n_batch, "steps": n, "wall_1_thread_s": min(wall[1]), "wall_2_threads_s": min(wall[2]),
-            "speedup_2_threads": min(wall[1]) / min(wall[2]), "batch_us_per_vehicle_step": per_vehicle,
+            "speedup_2_threads": min(wall[1]) / min(wall[2]),
+            "plain_mujoco_speedup_2_threads": min(plain_wall[1]) / min(plain_wall[2]),
+            "batch_us_per_vehicle_step": per_vehicle,
             "single_run_us_per_step": min(single) / n * 1e6, "load_avg": list(os.getloadavg())}
 
 
