@@ -392,8 +392,8 @@ def native_step_bench(duration: float = 2.0, *, contact: bool = True) -> dict:
 def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
     """Batched closed-loop beam vehicles through ``mujoco.rollout``
     (:func:`railflex.mjcf.native_batch.rollout_batch`): wall time on 1 and 2 threads
-    (interleaved, best of 2 each), the speed-up, and the per-vehicle CPU cost per step in the
-    batch against one :func:`~railflex.mjcf.native_batch.step_native` run (no recording but the
+    (interleaved, best of 4), the speed-up, and the per-vehicle CPU cost per step in the batch
+    against one :func:`~railflex.mjcf.native_batch.step_native` run (no recording but the
     states). Wall-clock figures depend on a free second core (``load_avg`` is recorded);
     ``plain_mujoco_speedup_2_threads``: the same batch of the vehicle's plain MuJoCo model (no
     railflex forces), interleaved, is what this machine gives MuJoCo itself."""
@@ -420,7 +420,7 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
     wall: dict[int, list] = {1: [], 2: []}
     plain_wall: dict[int, list] = {1: [], 2: []}
     cpu1 = []
-    for _ in range(2):
+    for _ in range(4):  # interleaved, best of 4: the wall times of these short runs scatter
         for nthread in (1, 2):
             models = batch()
             _, c, w = _cpu(rollout_batch, models, n, nthread=nthread)
