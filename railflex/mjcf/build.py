@@ -58,6 +58,14 @@ comparison problem: relative RMS error 0.24 % -> 0.017 % at 1 ms, 0.015 % -> 0.0
 0.25 ms. The linearisation (:func:`railflex.mjcf.equilibrium.state_jacobian`) restores
 the physical mass and damping.
 
+Implicit joint damping in the step: MuJoCo's Euler integrator factorises ``M + dt diag(D)``
+once more per step for it; :func:`railflex.mjcf.parts.fold_implicit_damping` (in
+``compile_spec``) gives the joints armature ``+ dt D`` with EULERDAMP off instead, the same
+matrix and so the same step with one factorisation (plain ``mj_step`` of the metro vehicle
+11.3 -> 8.5 us). ``qacc`` is then the step's own acceleration. The continuous-time users
+(linearisation, static equilibrium, mass matrices) work on
+:func:`railflex.mjcf.equilibrium.physical_vehicle`, which unfolds it.
+
 Default step (measured, tests/test_mjcf_timestep.py): 1 ms with MuJoCo's semi-implicit
 ``Euler``. On the seed beam with 15 modes + 6 FRMs (266-1005 Hz) the FRMs are made implicit,
 everything else stays explicit; floor-acceleration RMS differs from a 0.125 ms reference

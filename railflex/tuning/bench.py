@@ -58,6 +58,14 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   recording 2.6) vs 39-61x reference; metro on the contact 15-22x (MuJoCo alone 11-13 us of a
   0.5 ms step, a ceiling of 38-45x before any railflex force). The controller alone, timed in
   a compiled loop: 0.8-0.9 us per call (ZRmB + Luenberger, 12 sensors, 21 modes, 6 stacks).
+  After the implicit damping folded into the armature (one factorisation of M per step,
+  :func:`railflex.mjcf.parts.fold_implicit_damping`), the contact kernel's scratch in its
+  context and the hot loops' arrays without reference counts (:func:`railflex.compiled.bare`;
+  perf had NRT_incref/decref at 17 % of a metro step), three runs the same day: beam
+  83-107x native (9.4-12 us per step: MuJoCo 4.1-5.6, forces 4.1-5.3) vs 73-83x reference;
+  metro on the contact at 0.5 ms 24-32x native (15.6-19.6 us: MuJoCo 7.3-8.3, forces
+  7.8-11.1) vs 20-25x reference; at 1 ms sub-stepped (``metro_contact_1ms``) 22-24x (forces
+  32-34 us: 18 contact evaluations per step); ``metro_vehicle_kinematic`` 45-60x (both engines).
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
   cost per step in the batch vs one run, and the load average). Measured 0.91-0.99 at load
@@ -65,7 +73,10 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   30-body model did not scale there either); per vehicle-step 10.2-10.8 us in the batch vs
   9.9-10.3 us for a single run. At load average ~1: 1.50-1.73 (8 vehicles), 1.68-1.79 (32;
   per vehicle-step 16.0 us in the batch vs 16.6 us alone), while a pure arithmetic numba loop
-  on two threads scaled 1.95x there.
+  on two threads scaled 1.95x there. With ``plain_mujoco_speedup_2_threads`` beside it: 1.44
+  vs 1.99 plain in one run, 1.31 vs 1.62 in another (load average 1.2-1.6), and in a separate
+  script, interleaved best of 4, 1.66-1.84 railflex vs 1.78-1.94 plain; per vehicle-step
+  10.3-13.0 us in the batch vs 14.7-16.1 us alone.
 - ``details["plugin"]``: the controlled beam vehicle exported with its engine plugin
   (:mod:`railflex.mjcf.plugin_export`) and stepped by ``mujoco.rollout`` against the in-process
   callback (CPU per step), and a batch of 4 runs of one plugin model on 1 and 2 threads (its
