@@ -5,8 +5,10 @@ Public names: :func:`run_chunked`, :func:`interval_mean_acceleration`.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-from scipy.signal import decimate as fir_decimate
+from scipy.signal import firwin, resample_poly
 
 from railflex.errors import InputError
 
@@ -14,6 +16,22 @@ __all__ = ["run_chunked", "interval_mean_acceleration"]
 
 _FILTERED = ("floor_acc", "floor_vel", "modal_q", "modal_qd", "element_forces", "sensors")
 _STRIDED = ("time", "floor_pos", "qpos", "voltage", "actuator_force", "actuator_stroke")  # peaks stay exact
+
+
+@functools.lru_cache(maxsize=8)
+def _decimation_taps(q: int) -> np.ndarray:
+    """The anti-aliasing FIR of ``scipy.signal.decimate(x, q, ftype="fir")``: a Hamming-window
+    design of order 20 q with the cut-off at 1/q of Nyquist (scipy's documented choice), made
+    once per factor (designing it per field and chunk was 5 % of a metro evaluation)."""
+    taps = firwin(20 * q + 1, 1.0 / q, window="hamming")
+    taps.flags.writeable = False
+    return taps
+
+
+def fir_decimate(x: np.ndarray, q: int) -> np.ndarray:
+    """``scipy.signal.decimate(x, q, ftype="fir", axis=0, zero_phase=True)`` with the filter
+    of :func:`_decimation_taps` (the same polyphase resampling, so the same numbers)."""
+    return resample_poly(x, 1, q, axis=0, window=_decimation_taps(int(q)))
 
 
 def interval_mean_acceleration(time: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> np.ndarray:
@@ -112,7 +130,7 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
             if x.size == 0 or x.shape[0] < 64:
                 out[f] = x[::k]
             else:
-                out[f] = fir_decimate(x, k, ftype="fir", axis=0, zero_phase=True)[:n]
+                out[f] = fir_decimate(x, k)[:n]
     out["element_names"], out["floor_names"] = names
     out["wall_time"] = wall
     out["compile_time"] = compile_time
