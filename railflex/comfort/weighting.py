@@ -43,6 +43,7 @@ its magnitude error grows as (f/fs)^2 (measured, 0.5-80 Hz: 5.8 % at 500 Hz, 1.4
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -194,7 +195,12 @@ def weighting_response(name: str | Weighting, frequencies_hz) -> np.ndarray:
 
 def settling_time(name: str | Weighting, *, tolerance: float = 1e-7) -> float:
     """Time (s) for the slowest pole of the analog weighting to decay to ``tolerance``."""
-    sections, _ = analog_sections(name)
+    return _settling_time(get_weighting(name), float(tolerance))
+
+
+@functools.lru_cache(maxsize=64)
+def _settling_time(w: Weighting, tolerance: float) -> float:  # the poles' roots once per weighting
+    sections, _ = analog_sections(w)
     sigma = min(float(np.min(-np.roots(den).real)) for _, den in sections)
     return math.log(1.0 / tolerance) / sigma
 
