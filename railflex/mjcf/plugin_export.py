@@ -546,8 +546,9 @@ def export_mjcf(nm, out_dir, *, name: str = "vehicle", cpu: str = DEFAULT_CPU) -
         "model": xml_path.name, "plugin_library": lib.name, "plugin": plugin_name, "data": data_path.name,
         "cpu": cpu, "timestep_s": nm.dt, "steps_tabulated": nm.n_steps, "duration_s": (nm.n_steps - 1) * nm.dt,
         "timestep_note": "step the model at timestep_s only: the tabulated inputs, the series elements' "
-                         "exact update and the step-matched modal mass and damping (joint armature "
-                         "and damping) belong to it",
+                         "exact update, the step-matched modal mass and damping (joint armature "
+                         "and damping) and the implicit joint damping folded into the armature "
+                         "(armature + timestep * damping, with eulerdamp disabled) belong to it",
         "keyframe": "start",
         "data_lookup": "beside the plugin library, then config 'dir' (the export folder), "
                        "$RAILFLEX_PLUGIN_DATA_DIR, the working folder",
