@@ -187,3 +187,22 @@ def test_ride_state_space_is_the_physical_one(beam_pair):
         if not b.size:
             continue
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 * max(np.abs(b).max(), 1e-300), err_msg=name)
+
+
+def test_a_changed_step_is_refused(beam_pair):
+    # the model belongs to its step (step-matched modes, folded implicit damping): running it at
+    # another step would be quietly wrong, so Simulation and the native model refuse it
+    import dataclasses
+
+    from railflex.mjcf.native import native_model
+    from railflex.mjcf.simulate import Simulation
+
+    v = beam_pair[True]
+    m = copy.copy(v.model)
+    m.opt.timestep = 2 * v.options.timestep
+    bad = dataclasses.replace(v, model=m)
+    with pytest.raises(ModelError, match="timestep"):
+        Simulation(bad)
+    with pytest.raises(ModelError, match="timestep"):
+        native_model(bad, duration=0.1)
+    Simulation(v)  # its own step is fine

@@ -180,6 +180,16 @@ class Vehicle:
         return dataclasses.replace(self, **changes)
 
     # --- name lookups --------------------------------------------------------------------------
+    def check_timestep(self) -> None:
+        """ModelError unless ``model.opt.timestep`` is the step the vehicle was built for: the
+        model belongs to its step (step-matched modal mass and damping, the implicit damping
+        folded into the armature, :mod:`railflex.mjcf.build`), so a changed step would run
+        slightly wrong dynamics that look right."""
+        if self.model.opt.timestep != self.options.timestep:
+            raise ModelError(f"vehicle '{self.params.name}': model.opt.timestep is {self.model.opt.timestep:g} s but "
+                             f"the vehicle was built for {self.options.timestep:g} s; build it with "
+                             "BuildOptions(timestep=...) instead of changing the model's step")
+
     def body_id(self, name: str) -> int:
         bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
         if bid < 0:

@@ -269,6 +269,7 @@ def native_model(vehicle, *, duration: float, force_elements: Sequence = (), tra
     """
     v = vehicle
     m = v.model
+    vehicle.check_timestep()
     dt = float(m.opt.timestep)
     if not duration > 0:
         raise InputError(f"duration: expected > 0 s, got {duration}")

@@ -249,6 +249,7 @@ class Simulation:
             vehicle = start(vehicle)
         self.vehicle = vehicle
         self.model = vehicle.model
+        vehicle.check_timestep()
         self.health = health
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.data = mujoco.MjData(self.model)
