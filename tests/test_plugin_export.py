@@ -238,3 +238,32 @@ def test_exported_model_warns_once_when_run_past_its_tabulated_inputs(beam, tmp_
     assert flags & 1  # past the 21 tabulated steps: the last track-input row held
     said = res.stdout + res.stderr
     assert said.count("railflex plugin: run flags") == 1, said[-2000:]
+
+
+def test_exported_model_refuses_another_time_step(beam, tmp_path):
+    # the export belongs to its step (tabulated inputs, step-matched modes, folded damping): a
+    # MuJoCo user who edits <option timestep> gets an error when making the data, not quietly
+    # wrong dynamics
+    v, trk, make = beam
+    nm = native_model(v, duration=0.02, track_input=trk, controller=make())
+    ex = plugin_export.export_mjcf(nm, tmp_path / "step")
+    child = (
+        "import sys, mujoco\n"
+        "mujoco.mj_loadPluginLibrary(sys.argv[1])\n"
+        "spec = mujoco.MjSpec.from_file(sys.argv[2])\n"
+        "spec.option.timestep = float(sys.argv[3])\n"
+        "m = spec.compile()\n"
+        "try:\n"
+        "    mujoco.MjData(m)\n"
+        "    print('made')\n"
+        "except Exception as exc:\n"
+        "    print('refused', type(exc).__name__)\n"
+    )
+    said = {}
+    for dt in (v.options.timestep, 2 * v.options.timestep):
+        res = subprocess.run([sys.executable, "-c", child, str(ex.library), str(ex.xml), repr(dt)],
+                             capture_output=True, text=True, cwd=tmp_path, timeout=300)
+        said[dt] = res.stdout + res.stderr
+    assert "made" in said[v.options.timestep], said[v.options.timestep][-2000:]
+    wrong = said[2 * v.options.timestep]
+    assert "made" not in wrong and "is not the exported" in wrong, wrong[-2000:]

@@ -494,7 +494,8 @@ def _model_xml(nm, plugin_name: str, data_name: str, out_dir: Path, n_floor: int
     ext = ET.SubElement(root, "extension")
     pl = ET.SubElement(ext, "plugin", {"plugin": plugin_name})
     inst = ET.SubElement(pl, "instance", {"name": "railflex"})
-    for k, val in (("data", data_name), ("dir", str(out_dir.resolve())), ("nfloor", str(n_floor))):
+    for k, val in (("data", data_name), ("dir", str(out_dir.resolve())), ("nfloor", str(n_floor)),
+                   ("timestep", repr(float(nm.model.opt.timestep)))):
         ET.SubElement(inst, "config", {"key": k, "value": val})
     sens = root.find("sensor")
     if sens is None:

@@ -47,7 +47,7 @@ typedef struct {
   int warned_flags; /* run-flag bits already reported for this mapping */
 } rf_state;
 
-static const char* const rf_attributes[] = {"data", "dir", "nfloor"};
+static const char* const rf_attributes[] = {"data", "dir", "nfloor", "timestep"};
 
 /* --- stand-ins for the runtime symbols of the compiled kernels' error paths -----------------
    The kernels are compiled by numba; only their exception and reference-counting paths refer
@@ -234,6 +234,21 @@ static int rf_init(const mjModel* m, mjData* d, int instance) {
                 mj_getPluginConfig(m, instance, "data"));
     free(s);
     return -1;
+  }
+  /* the export belongs to its time step (tabulated inputs, step-matched modal mass and
+     damping, implicit damping folded into the armature): another step is refused */
+  const char* ts = mj_getPluginConfig(m, instance, "timestep");
+  if (ts && *ts) {
+    double dt = strtod(ts, NULL);
+    double err = m->opt.timestep - dt;
+    if (err < 0) err = -err;
+    if (!(dt > 0) || err > 1e-12 * dt) {
+      mju_warning("railflex plugin: the model's timestep %.17g s is not the exported %.17g s (the "
+                  "tabulated inputs and the modal mass and damping belong to it): export again at "
+                  "the step wanted", m->opt.timestep, dt);
+      free(s);
+      return -1;
+    }
   }
   rf_map_or_warn(s, 0);
   if (!s->base) {
