@@ -185,3 +185,27 @@ def test_threads_flag_is_documented(command, capsys):
         build_parser().parse_args([command, "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "--threads N" in text and "native engine" in text
+
+
+def test_one_native_callback_when_threads_ask_at_once():
+    # in a fresh process (the callback is compiled on first use) eight threads ask for the
+    # native callback at the same moment: all get the one object that passive_callback installs
+    # (two threads of a fresh Dask worker once compiled two, and the installed one was collected)
+    import subprocess
+    import sys
+
+    child = (
+        "import threading\n"
+        "import railflex.mjcf.native as nat\n"
+        "got, barrier = [], threading.Barrier(8)\n"
+        "def ask():\n"
+        "    barrier.wait()\n"
+        "    got.append(nat.native_callback())\n"
+        "ts = [threading.Thread(target=ask) for _ in range(8)]\n"
+        "[t.start() for t in ts]\n"
+        "[t.join() for t in ts]\n"
+        "print(len(got), len({id(f) for f in got}))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split() == ["8", "1"]

@@ -509,12 +509,25 @@ def _callback_core(ctx_addr, d):
 CALLBACK_SIGNATURE = types.void(types.int64, types.int64)
 
 
-@functools.lru_cache(maxsize=1)
+_CALLBACK_LOCK = threading.Lock()
+
+
 def native_callback():
     """The numba ``cfunc`` of :data:`CALLBACK_SIGNATURE`. The two mjModel offsets it needs to
     recognise a railflex model are constants of the loaded MuJoCo build, closed over, so this
     thin wrapper is compiled once per process (well under a second); the work is in the
-    disk-cached :func:`_callback_core`."""
+    disk-cached :func:`_callback_core`.
+
+    One object per process, also when threads ask for it at once (a lock around the first
+    compile): two threads of a fresh Dask worker once compiled two, one was installed as
+    MuJoCo's global callback while only the other was kept, and the worker died (SIGSEGV) when
+    the installed one was collected."""
+    with _CALLBACK_LOCK:
+        return _native_callback()
+
+
+@functools.lru_cache(maxsize=1)
+def _native_callback():
     off = struct_offsets()
     o_nn = np.int64(off.model_nnumeric)
     o_nd = np.int64(off.model_numeric_data)
@@ -531,7 +544,7 @@ def native_callback():
 
 
 _INSTALL_LOCK = threading.Lock()
-_installed = [0, None]  # nesting depth over all threads, the callback saved by the outermost entry
+_installed = [0, None, None]  # nesting depth over all threads, the callback saved by the outermost entry, ours
 
 
 @contextlib.contextmanager
@@ -551,6 +564,7 @@ def passive_callback():
             if saved is not None and saved is not fn.ctypes:
                 raise ModelError("native step: another passive callback is installed (mujoco.set_mjcb_passive)")
             _installed[1] = saved
+            _installed[2] = fn  # the installed function stays referenced while it is installed
             mujoco.set_mjcb_passive(fn.ctypes)
         _installed[0] += 1
     try:
@@ -561,3 +575,4 @@ def passive_callback():
             if _installed[0] == 0:
                 mujoco.set_mjcb_passive(_installed[1])
                 _installed[1] = None
+                _installed[2] = None
