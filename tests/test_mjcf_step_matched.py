@@ -138,7 +138,7 @@ def test_folded_damping_is_eulers_implicit_damping(beam_pair):
     from a state exciting every mode; physical_vehicle unfolds it."""
     v = beam_pair[True]
     m = v.model
-    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+    assert v.damping_folded and m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP
     plain = copy.copy(m)
     plain.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
     plain.dof_armature[:] -= m.opt.timestep * m.dof_damping
@@ -206,3 +206,23 @@ def test_a_changed_step_is_refused(beam_pair):
     with pytest.raises(ModelError, match="timestep"):
         native_model(bad, duration=0.1)
     Simulation(v)  # its own step is fine
+
+
+def test_physical_vehicle_unfolds_only_what_was_folded(beam_pair):
+    # physical_vehicle is idempotent, and a spec whose EULERDAMP the user switched off
+    # (edit_spec) is not folded, so nothing is taken out of its armature
+    v = beam_pair[True]
+    once = physical_vehicle(v)
+    twice = physical_vehicle(once)
+    np.testing.assert_array_equal(twice.model.dof_armature, once.model.dof_armature)
+    assert not once.damping_folded
+
+    def explicit_damping(spec, inputs):
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+
+    own = build_vehicle(beam_params(), load_body("beam-carbody"), edit_spec=explicit_damping)
+    assert not own.damping_folded
+    rigid = np.setdiff1d(np.arange(own.model.nv), own.mode_dadr)
+    np.testing.assert_array_equal(physical_vehicle(own).model.dof_armature[rigid], own.model.dof_armature[rigid])
+    np.testing.assert_allclose(own.model.dof_armature[own.mode_dadr], v.model.dof_armature[v.mode_dadr]
+                               - H * v.model.dof_damping[v.mode_dadr], rtol=1e-14)

@@ -87,7 +87,8 @@ from railflex.mjcf.elements import Bushing, Endpoint
 from railflex.mjcf.equilibrium import solve_preloads
 from railflex.mjcf.options import BuildOptions, FloorPoint, default_floor_points
 from railflex.mjcf.packing import AttachmentPoints, body_slots, floor_point_tables, pack_kernel
-from railflex.mjcf.parts import add_bogies, add_carbody, add_native_links, add_piezo, add_wheelsets, compile_spec, new_spec
+from railflex.mjcf.parts import (add_bogies, add_carbody, add_native_links, add_piezo, add_wheelsets, compile_spec,
+                                 fold_implicit_damping, new_spec)
 from railflex.mjcf.vehicle import (
     VehicleParams,
     bogie_positions,
@@ -197,6 +198,7 @@ def build_vehicle(
     piezo = add_piezo(spec, body, carbody, actuators, sensors, opts)
     native = add_native_links(spec, elements, _rigid_bodies(opts.mode, flexible=carbody.flexible))
     extension = edit_spec(spec, BuildInputs(params, body, opts)) if edit_spec is not None else None
+    folded = fold_implicit_damping(spec)  # (compile_spec folds too; done here to record it)
     model = compile_spec(spec, params)
 
     mode_qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in carbody.joint_names], dtype=np.int64)
@@ -213,6 +215,7 @@ def build_vehicle(
     cb_joint = model.body("carbody").jntadr[0]
     vehicle = Vehicle(
         params=params, body=body, options=opts, flexible=carbody.flexible, spec=spec, model=model,
+        damping_folded=folded,
         elements=elements, output_names=pack.output_names + tuple(f"{e.name}.force" for e in native),
         native_links=tuple(e.name for e in native), nl_id=nl_id, nl_k=nl_k, nl_d=nl_d,
         n_modes=carbody.n_modes, mode_names=carbody.joint_names, mode_qadr=mode_qadr, mode_dadr=mode_dadr,

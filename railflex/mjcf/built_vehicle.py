@@ -78,6 +78,8 @@ class Vehicle:
     settled : preloads solved (by the build; in mode "free" only by :meth:`settled_with`
         with the contact, which :class:`~railflex.mjcf.simulate.Simulation` calls when needed).
     spec_extension : return value of ``build_vehicle(edit_spec=...)`` (None without).
+    damping_folded : the joints' implicit damping is in their armature
+        (:func:`railflex.mjcf.parts.fold_implicit_damping`).
     """
 
     params: VehicleParams
@@ -123,6 +125,7 @@ class Vehicle:
     aux0: np.ndarray
     settled: bool = False
     spec_extension: object = None
+    damping_folded: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -74,11 +74,10 @@ def physical_vehicle(vehicle):
     damping folded into it (:func:`railflex.mjcf.parts.fold_implicit_damping`). The vehicle
     itself when there is nothing to restore."""
     m = vehicle.model
-    folded = bool(m.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
-                  and m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    folded = bool(vehicle.damping_folded)
     if not vehicle.n_modes and not (folded and np.any(m.dof_damping)):
         return vehicle
-    out = dataclasses.replace(vehicle, model=copy.copy(m))
+    out = dataclasses.replace(vehicle, model=copy.copy(m), damping_folded=False)
     if folded:  # the step's implicit damping out of the armature (parts.fold_implicit_damping)
         out.model.dof_armature[:] = m.dof_armature - m.opt.timestep * m.dof_damping
         out.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)

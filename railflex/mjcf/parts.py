@@ -286,7 +286,7 @@ def add_native_links(spec: mujoco.MjSpec, elements: Sequence, rigid_bodies: set[
     return tuple(native)
 
 
-def fold_implicit_damping(spec: mujoco.MjSpec) -> None:
+def fold_implicit_damping(spec: mujoco.MjSpec) -> bool:
     """With the ``Euler`` integrator, put every joint's implicit damping into its armature:
     MuJoCo's Euler step solves ``(M + dt diag(D)) qacc = f`` with the damping force ``-D qvel``
     in ``f`` (its EULERDAMP); armature ``a + dt D`` with EULERDAMP off is the same matrix, so
@@ -295,19 +295,21 @@ def fold_implicit_damping(spec: mujoco.MjSpec) -> None:
     ``qacc`` of mj_forward is then the step's own acceleration (the end-of-step damping force
     included) instead of the one at the start-of-step velocity. The EULERDAMP flag marks a
     folded spec (folding twice is a no-op); :func:`railflex.mjcf.equilibrium.physical_vehicle`
-    unfolds for the continuous-time model."""
+    unfolds for the continuous-time model. Returns whether it folded (the vehicle records it:
+    ``Vehicle.damping_folded``; not when EULERDAMP was already off, e.g. by ``edit_spec``)."""
     if spec.option.integrator != mujoco.mjtIntegrator.mjINT_EULER:
-        return
+        return False
     if spec.option.disableflags & int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP):
-        return
+        return False
     if any(np.any(np.asarray(j.damping).ravel()[1:]) for j in spec.joints):
-        return  # a nonlinear damping term: not a constant matrix, MuJoCo's own step stays
+        return False  # a nonlinear damping term: not a constant matrix, MuJoCo's own step stays
     h = float(spec.option.timestep)
     for j in spec.joints:
         d = float(np.asarray(j.damping).ravel()[0])
         if d:
             j.armature = float(j.armature + h * d)
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    return True
 
 
 def compile_spec(spec: mujoco.MjSpec, params: VehicleParams) -> mujoco.MjModel:
