@@ -11,14 +11,22 @@ recompiles all of them.
 
 Import this module before any ``@numba.njit(cache=True)`` / ``numba.cfunc(..., cache=True)``
 decorator of a railflex module (tests/test_architecture.py checks that every such module does).
-It changes nothing for code outside railflex. Public names: :func:`sources_digest`.
+Saving and loading a railflex function's cache entries is locked across processes
+(:func:`_index_lock`: numba's own index update is not, which can crash parallel workers on a
+fresh cache). It changes nothing for code outside railflex. Public names: :func:`sources_digest`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on POSIX
+    fcntl = None  # type: ignore[assignment]
 
 import numba.core.caching as _caching
 
@@ -65,12 +73,59 @@ def _railflex_locator(base: type) -> type:
                                                        "get_source_stamp": get_source_stamp})
 
 
+def _ours(cache_file) -> bool:
+    stamp = getattr(cache_file, "_source_stamp", None)
+    return isinstance(stamp, tuple) and len(stamp) == 2 and stamp[1] == sources_digest()
+
+
+@contextlib.contextmanager
+def _index_lock(cache_file):
+    """An exclusive lock (``flock``) on ``<index>.lock`` beside the function's cache index, held
+    across processes. numba's ``IndexDataCacheFile.save`` reads the index, picks the first free
+    data-file number and writes both without a lock: two processes saving different overloads
+    of one function at once (a fresh cache, several workers of a sweep or of the test suite)
+    can give both the same data file, and the other overload's index entry then loads machine
+    code of another signature -- a segmentation fault (numba issues #4807, #10128; seen here as
+    a Dask worker dying four times in a row). Loads take the lock too, so an index and its data
+    file are read as one."""
+    if fcntl is None:  # pragma: no cover - platforms without flock
+        yield
+        return
+    try:
+        fh = open(cache_file._index_path + ".lock", "a")
+    except OSError:  # an unwritable cache folder: numba itself falls back, so do we
+        yield
+        return
+    with fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _locked(method):
+    def wrapper(self, *args, **kwargs):
+        if not _ours(self):
+            return method(self, *args, **kwargs)
+        with _index_lock(self):
+            return method(self, *args, **kwargs)
+
+    wrapper.__name__ = method.__name__
+    wrapper._railflex_locked = True
+    return wrapper
+
+
 def _install() -> None:
     classes = _caching.CacheImpl._locator_classes
     if any(getattr(c, "__name__", "").startswith("Railflex") for c in classes):
         return
     ours = [_railflex_locator(c) for c in classes]
     classes[0:0] = ours  # tried first; code outside railflex falls through to numba's own
+    for name in ("save", "load"):  # railflex's cache files only (_ours); numba's own otherwise
+        method = getattr(_caching.IndexDataCacheFile, name)
+        if not getattr(method, "_railflex_locked", False):
+            setattr(_caching.IndexDataCacheFile, name, _locked(method))
 
 
 _install()
