@@ -59,7 +59,7 @@ comparison problem: relative RMS error 0.24 % -> 0.017 % at 1 ms, 0.015 % -> 0.0
 the physical mass and damping.
 
 Implicit joint damping in the step: MuJoCo's Euler integrator factorises ``M + dt diag(D)``
-once more per step for it; :func:`railflex.mjcf.parts.fold_implicit_damping` (in
+once more per step for it; :func:`railflex.mjcf.parts.fold_implicit_damping` (before
 ``compile_spec``) gives the joints armature ``+ dt D`` with EULERDAMP off instead, the same
 matrix and so the same step with one factorisation (plain ``mj_step`` of the metro vehicle
 11.3 -> 8.5 us). ``qacc`` is then the step's own acceleration. The continuous-time users
@@ -198,7 +198,7 @@ def build_vehicle(
     piezo = add_piezo(spec, body, carbody, actuators, sensors, opts)
     native = add_native_links(spec, elements, _rigid_bodies(opts.mode, flexible=carbody.flexible))
     extension = edit_spec(spec, BuildInputs(params, body, opts)) if edit_spec is not None else None
-    folded = fold_implicit_damping(spec)  # (compile_spec folds too; done here to record it)
+    folded = fold_implicit_damping(spec)
     model = compile_spec(spec, params)
 
     mode_qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in carbody.joint_names], dtype=np.int64)

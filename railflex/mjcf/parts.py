@@ -313,9 +313,8 @@ def fold_implicit_damping(spec: mujoco.MjSpec) -> bool:
 
 
 def compile_spec(spec: mujoco.MjSpec, params: VehicleParams) -> mujoco.MjModel:
-    """Compile ``spec`` (its implicit damping folded first, :func:`fold_implicit_damping`);
-    without constraints, MuJoCo's constraint solver is disabled."""
-    fold_implicit_damping(spec)
+    """Compile ``spec`` (the builder folds its implicit damping first,
+    :func:`fold_implicit_damping`); without constraints, MuJoCo's constraint solver is disabled."""
     try:
         model = spec.compile()
     except Exception as exc:  # MuJoCo compile errors are ValueError with its message

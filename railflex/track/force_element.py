@@ -197,7 +197,7 @@ class WheelRailContact:
 
     needs_other_forces = True
     """The sub-stepped contact takes the wheelsets' other generalised forces from
-    ``qfrc_applied``: applied after the other elements (:func:`railflex.mjcf.forces.in_apply_order`)."""
+    ``qfrc_applied``: applied after the other elements (:func:`railflex.compiled.in_apply_order`)."""
 
     def _track_xy(self, world_xy) -> np.ndarray:
         """World plan point -> plan point in the geometry's own frame (undo origin_s_m)."""
