@@ -3,6 +3,7 @@ locked across processes (numba's own index update is not: parallel workers on a 
 could be handed another overload's machine code and crash)."""
 
 import fcntl
+import inspect
 import subprocess
 import sys
 import time
@@ -34,9 +35,12 @@ def test_a_process_waits_for_the_lock_of_a_function_cache():
     # the lock of that kernel's cache index held here, a second child waits until it is released
     first = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr[-2000:]
+    from railflex.track.contact_kernel import scratch_size
+
     cache = Path(railflex.__file__).parent / "track" / "__pycache__"
-    locks = sorted(cache.glob("contact_kernel.scratch_size-*.nbi.lock"))
-    assert locks, sorted(p.name for p in cache.glob("*scratch_size*"))
+    line = inspect.getsourcelines(scratch_size.py_func)[1]  # numba names the index by the def's line
+    locks = sorted(cache.glob(f"contact_kernel.scratch_size-{line}.*.nbi.lock"))
+    assert len(locks) == 1, sorted(p.name for p in cache.glob("*scratch_size*"))
     with open(locks[0], "a") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         child = subprocess.Popen([sys.executable, "-c", CHILD], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -188,10 +188,23 @@ def _fastsim(a, b, xi_x, xi_y, spin, nforce, mu, gmod, c11, c22, c23, nx, ny):
 
 
 @numba.njit(cache=True)
+def _scratch_layout(tab, strips, nocol):
+    """The one layout of the contact kernel's scratch block: fe, fo, u, v, dx (6 each), pos (3),
+    rot, rd (9 each) from 0 to 51, then the starts of ofirst (2 nocol), work (21), vals (the
+    table's fields), sbuf (the strip data, at least 1), sres (6), and the block's end."""
+    o_first = 51
+    o_work = o_first + 2 * nocol
+    o_vals = o_work + 21
+    o_sbuf = o_vals + tab.shape[3]
+    o_sres = o_sbuf + max(strips.shape[3], 1)
+    return o_first, o_work, o_vals, o_sbuf, o_sres, o_sres + 6
+
+
+@numba.njit(cache=True)
 def scratch_size(tab, strips, nocol):
     """Length of the float64 scratch of :func:`_contact_kernel_into` (the kernel's small work
-    arrays, carved from one block)."""
-    return 5 * 6 + 3 + 9 + 9 + 2 * nocol + 21 + tab.shape[3] + max(strips.shape[3], 1) + 6
+    arrays, carved from one block, :func:`_scratch_layout`)."""
+    return _scratch_layout(tab, strips, nocol)[5]
 
 
 @numba.njit(cache=True)
@@ -224,7 +237,8 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
         hstep = sett[10]
     substep = wh > 0.0 and hstep > 0.0
     nocol = out.shape[1]
-    scratch[:scratch_size(tab, strips, nocol)] = 0.0
+    o_first, o_work, o_vals, o_sbuf, o_sres, end = _scratch_layout(tab, strips, nocol)
+    scratch[:end] = 0.0
     fe = scratch[0:6]
     fo = scratch[6:12]
     u = scratch[12:18]
@@ -232,19 +246,14 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     dx = scratch[24:30]
     pos = scratch[30:33]
     rot = scratch[33:42]
-    rd = scratch[42:51]
-    c = 51
-    ofirst = scratch[c:c + 2 * nocol]  # (2, nocol) row-major
-    c += 2 * nocol
-    nomass = scratch[c:c]
-    work = scratch[c:c + 21]  # seven 3-vectors
-    c += 21
-    vals = scratch[c:c + tab.shape[3]]
-    c += tab.shape[3]
+    rd = scratch[42:o_first]
+    ofirst = scratch[o_first:o_work]  # (2, nocol) row-major
+    nomass = scratch[o_work:o_work]
+    work = scratch[o_work:o_vals]  # seven 3-vectors
+    vals = scratch[o_vals:o_sbuf]
     ns_buf = strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1
-    sbuf = scratch[c:c + ns_buf]
-    c += max(strips.shape[3], 1)
-    sres = scratch[c:c + 6]
+    sbuf = scratch[o_sbuf:o_sbuf + ns_buf]
+    sres = scratch[o_sres:end]
     for iw in range(nw):
         b = body_ids[iw]
         dof = dof_adr[iw]
