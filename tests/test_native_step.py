@@ -102,12 +102,16 @@ def test_metro_kinematic_plain_mj_step_equals_reference_loop(metro_design):
     assert rel(qv, ref.qvel) < 1e-9
 
 
-@pytest.mark.parametrize("controlled", [False, True])
-def test_metro_on_wheel_rail_contact_plain_mj_step_equals_reference_loop(metro_design, controlled):
+@pytest.mark.parametrize("controlled, track", [(False, "rigid"), (True, "rigid"), (True, "flexible")])
+def test_metro_on_wheel_rail_contact_plain_mj_step_equals_reference_loop(metro_design, controlled, track):
+    import dataclasses
+
     from railflex.scenarios.metro_curve import make_controller, rolling_simulation
 
     cfg, design = metro_design
+    cfg = dataclasses.replace(cfg, track=track)
     vehicle, sim, _ = rolling_simulation(cfg, design)
+    assert sim.force_elements[0].settings.track == track
     T = 1.0
 
     def ctl():

@@ -111,13 +111,17 @@ def test_exported_metro_vehicle_on_the_wheel_rail_contact(tmp_path):
     check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nm)
 
 
-def test_exported_metro_curve_at_1_ms_with_the_substepped_contact(tmp_path):
-    """metro-curve at 1 ms (the wheel-rail contact sub-stepped inside the step, its wheelset
-    velocities kept in the element's state): exported through scenario_native as the CLI does.
-    Measured: qpos 1.2e-15, floor accelerations 1.2e-10 relative."""
+@pytest.mark.parametrize("track", ["rigid", "flexible"])
+def test_exported_metro_curve_at_1_ms(tmp_path, track):
+    """metro-curve at 1 ms exported through scenario_native as the CLI does: on rigid rails the
+    wheel-rail contact sub-stepped inside the step (its wheelset velocities kept in the
+    element's state), on the flexible track the rails' displacements as that state. Measured
+    (rigid): qpos 1.2e-15, floor accelerations 1.2e-10 relative."""
     from railflex.scenarios.native_case import scenario_native
 
-    nc = scenario_native("metro-curve", overrides=["timestep=0.001", "output_rate_hz=500"], duration=0.3)
+    nc = scenario_native("metro-curve", overrides=["timestep=0.001", "output_rate_hz=500", f"track={track}"],
+                         duration=0.3)
+    assert nc.prepared.simulation.force_elements[0].settings.track == track
     prep = nc.prepared
     ex = plugin_export.export_mjcf(nc.native, tmp_path / "mc")
     ref = prep.simulation.run(prep.duration, **dict(prep.inputs))

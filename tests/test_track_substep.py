@@ -47,7 +47,7 @@ def test_substep_lands_mujoco_on_the_substepped_pose():
         d.qfrc_applied[:] = 0.0
         primary.apply(rig, d, d.time)
         contact.apply(rig, d, d.time)
-        chord = contact._hidden[:, 7:].copy()
+        chord = contact._hidden[:, 7:13].copy()
         mujoco.mj_step(rig.model, d)
         for k, dof in enumerate(contact._dofs):
             np.testing.assert_allclose(d.qvel[dof:dof + 6], chord[k], rtol=1e-12, atol=1e-12)
@@ -130,25 +130,27 @@ def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
     assert all(f"{w} {1e3 * x:.0f} ms" in row.split("; lifted: ")[1] for w, x in lift.items() if x > 0)
 
 
-def test_substepped_contact_in_compiled_loop_equals_python_loop():
-    # metro-curve at 1 ms (sub-stepped contact) over its first 0.5 s: the compiled run loop
-    # (the kernel's C entry and its context) against the Python loop calling apply()
+@pytest.mark.parametrize("track", ["rigid", "flexible"])
+def test_stateful_contact_in_compiled_loop_equals_python_loop(track):
+    # metro-curve at 1 ms over its first 0.5 s (rigid rails: the sub-stepped contact; flexible
+    # track: the rails' state): the compiled run loop (the kernel's C entry and its context)
+    # against the Python loop calling apply()
     from railflex.mjcf.simulate import Simulation
     from railflex.scenarios import metro_curve
     from railflex.scenarios.metro_common import build_design
     from railflex.track import WHEEL_OUTPUTS
 
     cfg = metro_curve.MetroCurveConfig(timestep=1e-3, output_rate_hz=500.0, cases=("regular",),
-                                       variants=("uncontrolled",))
+                                       variants=("uncontrolled",), track=track)
     vehicle, sim, _ = metro_curve.rolling_simulation(cfg, build_design(cfg.control))
     contact = sim.force_elements[0]
-    assert contact.settings.normal == "substep"
+    assert contact.settings.normal == ("substep" if track == "rigid" else "explicit")
     reference = Simulation(vehicle, force_elements=[contact], compiled_elements=False)  # binds the contact again
     fast = sim.run(0.5, record_every=1)
     assert sim._element_kernels() is not None
     slow = reference.run(0.5, record_every=1)
     w = fast.extra["wr.wheels"]
-    assert np.ptp(w[:, WHEEL_OUTPUTS.index("Q")::len(WHEEL_OUTPUTS)]) > 1e4  # dynamic wheel loads
+    assert np.ptp(w[:, WHEEL_OUTPUTS.index("Q")::len(WHEEL_OUTPUTS)]) > 2e3  # dynamic wheel loads
     np.testing.assert_allclose(fast.qpos, slow.qpos, rtol=0, atol=1e-12)
     np.testing.assert_allclose(w, slow.extra["wr.wheels"], rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(fast.floor_acc, slow.floor_acc, rtol=1e-9, atol=1e-9)

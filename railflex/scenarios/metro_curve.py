@@ -104,6 +104,9 @@ class MetroCurveConfig:
     level: Literal["none", "low", "high"] = param("high", doc="ERRI B176 'high' irregularities ('none': perfect track)")
     friction: float = param(ContactOptions.friction, gt=0.0, le=1.0,
                             doc="wheel-rail friction: the contact's force law and the Nadal limit")
+    track: Literal["rigid", "flexible"] = param(ContactOptions.track,
+                                                doc="rails: 'rigid' or 'flexible' (on the track's stiffness and damping, "
+                                                    "ContactOptions.track)")
     fault_force_n: float = param(25000.0, gt=0.0, unit="N", doc="F_max of faults 1 and 2")
     fault_frequency_hz: float = param(10.0, gt=0.0, unit="Hz", doc="fault 1")
     fault2_time_s: float = param(8.89, ge=0.0, unit="s", doc="step of fault 2 (seed: time of max Y/Q)")
@@ -134,8 +137,8 @@ def twisting_signs(design) -> tuple[float, ...]:
 
 
 def contact_element(cfg, params):
-    """The wheel-rail contact of the seed curve with ``cfg``'s irregularities (faded in),
-    sub-stepped above :data:`SUBSTEP_ABOVE_S`."""
+    """The wheel-rail contact of the seed curve with ``cfg``'s irregularities (faded in) and
+    track (``cfg.track``); on rigid rails sub-stepped above :data:`SUBSTEP_ABOVE_S`."""
     table = build_contact_table(s1002(), uic60(), dims=WheelsetDimensions(nominal_radius_m=params.wheel_radius))
     irr = None
     if cfg.level != "none":
@@ -146,8 +149,8 @@ def contact_element(cfg, params):
                                         wavelength_min_m=TRACK_WAVELENGTH_MIN_M,
                                         wavelength_max_m=TRACK_WAVELENGTH_MAX_M)
     track = seed_curve(final_straight_m=150.0)  # 400 m: the seed leaves the last straight open
-    settings = ContactOptions(friction=cfg.friction,
-                              normal="substep" if cfg.timestep > SUBSTEP_ABOVE_S * (1 + 1e-9) else "explicit")
+    substep = cfg.track == "rigid" and cfg.timestep > SUBSTEP_ABOVE_S * (1 + 1e-9)
+    settings = ContactOptions(friction=cfg.friction, track=cfg.track, normal="substep" if substep else "explicit")
     return WheelRailContact("wr", [f"wheelset_{k}" for k in range(1, 5)], track, irregularities=irr,
                             table=table, settings=settings, origin_s_m=30.0, travel_direction="-x", warn=False,
                             fade_in_m=FADE_IN_M)

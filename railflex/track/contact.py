@@ -143,6 +143,37 @@ the contact (``railflex bench``, ``details["metro_vehicle_1ms"]``, two runs on a
 2-core machine): 19.1-19.2x real time at 1 ms sub-stepped (52 us per step) against
 13.0-17.5x at the explicit 0.5 ms (29-38 us per step).
 
+Flexible track (``ContactOptions(track="flexible")``): under each wheel the rail head is a
+massless co-running point on the track's lateral and vertical support (``rail_lateral_*``,
+``rail_vertical_*``: stiffness and damping of one rail under one wheel), in series with the
+Hertz contact -- the track model of the multibody rail codes' "co-running track" without
+its mass (the moving-mass variant puts a rail and sleeper mass there, whose modes on the
+Hertz springs lie near 500 Hz and would need the short step again). The rail's displacement
+q (along the wheel's track lateral and normal; outputs ``rail_y``, ``rail_z``) shifts the
+rail profile like an irregularity (p and h above), the contact's normal damping and the
+creepages take the velocity relative to the moving rail, and in each step the kernel solves
+the rail's force balance -F_wheel(q) - K q - C q' = 0 with q' by BDF2 from the last two
+steps' q (L-stable: the rail's own relaxation, ~0.3 ms, needs no short step), by Newton
+steps with the Jacobian of the wheel's forces by differences, to 1e-12 m. Continuous-time
+evaluations (static equilibrium, linearisation) and direct kernel calls deflect the rails
+quasi-statically (C = 0, the rail at rest under d_n); so does the first step of a run.
+The defaults -- vertical 100 MN/m and 150 kN s/m, lateral 40 MN/m and 100 kN s/m per rail
+and wheel -- stand for ballasted track: the static point stiffness of a UIC60 rail
+(EI = 6.4 MN m^2 vertical, 1.1 MN m^2 lateral) on a continuous elastic (Winkler) foundation of
+modulus k_f, k = 2 k_f / beta = 8 beta^3 EI with beta = (k_f / 4 EI)^(1/4) (Hetenyi, Beams on
+Elastic Foundation, 1946), is 97 MN/m for k_f = 60 MN/m^2 vertically and 37 MN/m for
+30 MN/m^2 laterally; the dampings put the wheelset's mode on the track (the "P2" resonance)
+at about 20-30 % of critical. Set them for the track at hand. Measured (tests/test_track_flexible.py):
+the static deflection is the springs-in-series one, and a wheelset's bounce follows the
+linearised series model (54 Hz, 23 % damping) within 0.04 % at 20 us, 1.3 % at 0.5 ms and
+4.0 % at 1 ms.
+
+Why it matters on metro-curve: on rigid rails the leading wheelsets at flange contact are
+in a self-excited oscillation at 177 Hz on the Hertz springs, driven by the flange's
+friction (std of Q 14 / 18 kN on perfect track, the wheels lifting for moments on
+irregular track; it does not converge away with the step: 0.0625 ms gives the same). On the
+flexible track it is gone (perfect track, 0.125 ms: std 0.4 / 0.6 kN, no lift).
+
 Per-wheel outputs (rows 2 i + 0 left, 2 i + 1 right -- left and right of the track, looking
 towards increasing s, whatever the direction of the wheelset's body y axis --, columns
 :data:`WHEEL_OUTPUTS`):
@@ -154,7 +185,9 @@ flags, s (m: the wheel's own arc length s_w), the creep forces of the dominant p
 wheel along e_x and e_y (N; e_y in the contact plane towards the field side) and x_contact
 (m: the dominant patch's contact point ahead of the axle point at its axial coordinate, along
 t; the lead), patch_index (the dominant patch's Hertz validity index, strip method; -1 with
-Hertz) and patch_half_width (m).
+Hertz), patch_half_width (m) and rail_y, rail_z (m: the flexible track's rail displacement
+under the wheel along the track's lateral axis, to the left, and its normal, up; 0 on rigid
+rails).
 """
 
 from __future__ import annotations
@@ -173,7 +206,7 @@ __all__ = ["WHEEL_OUTPUTS", "ContactOptions", "TrackArrays", "track_arrays", "wh
 
 WHEEL_OUTPUTS = ("Q", "Y", "N_tread", "N_flange", "gamma_tread", "gamma_flange", "xi_x", "xi_y",
                  "spin", "u", "h", "flags", "s", "F_long", "F_lat", "x_contact", "patch_index",
-                 "patch_half_width")
+                 "patch_half_width", "rail_y", "rail_z")
 
 
 @dataclass(frozen=True)
@@ -203,6 +236,13 @@ class ContactOptions:
         takes from the model; a direct kernel call without them is explicit)
     substep_omega_h : the sub-steps resolve the fastest patch's normal frequency omega
         (sqrt of its Hertz stiffness over the wheelset's apparent mass) to omega h_sub <= this
+    track : "rigid" (default): the rails do not move; "flexible": under each wheel the rail
+        head moves laterally and vertically on the track's stiffness and damping (a massless
+        co-running rail per wheel, in series with the Hertz contact; see the module docstring,
+        "Flexible track"); not with ``normal="substep"``
+    rail_lateral_stiffness, rail_lateral_damping : the flexible track's lateral support of one
+        rail under a wheel (N/m, N s/m)
+    rail_vertical_stiffness, rail_vertical_damping : its vertical support (N/m, N s/m)
     """
 
     friction: float = 0.36
@@ -216,6 +256,11 @@ class ContactOptions:
     method: str = "hertz"
     normal: str = "explicit"
     substep_omega_h: float = 0.3
+    track: str = "rigid"
+    rail_lateral_stiffness: float = 4.0e7
+    rail_lateral_damping: float = 1.0e5
+    rail_vertical_stiffness: float = 1.0e8
+    rail_vertical_damping: float = 1.5e5
 
     def __post_init__(self):
         if not (0 <= self.friction < 2):
@@ -231,6 +276,17 @@ class ContactOptions:
             raise InputError(f"ContactOptions.normal: expected 'substep' or 'explicit', got {self.normal!r}")
         if not (0.0 < self.substep_omega_h <= 2.0):
             raise InputError(f"ContactOptions.substep_omega_h: expected 0 < omega h <= 2, got {self.substep_omega_h}")
+        if self.track not in ("rigid", "flexible"):
+            raise InputError(f"ContactOptions.track: expected 'rigid' or 'flexible', got {self.track!r}")
+        for name in ("rail_lateral_stiffness", "rail_vertical_stiffness"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"ContactOptions.{name}: expected > 0 N/m, got {getattr(self, name)}")
+        for name in ("rail_lateral_damping", "rail_vertical_damping"):
+            if not getattr(self, name) >= 0:
+                raise InputError(f"ContactOptions.{name}: expected >= 0 N s/m, got {getattr(self, name)}")
+        if self.track == "flexible" and self.normal == "substep":
+            raise InputError("ContactOptions.track: 'flexible' is not available with normal='substep' (the "
+                             "flexible track's rail moves once per step); use normal='explicit'")
 
     def vector(self, *, timestep: float = 0.0, gravity=(0.0, 0.0, 0.0)) -> np.ndarray:
         """The kernel's settings; ``timestep`` (s) and ``gravity`` (m/s^2) for the sub-stepped
@@ -240,7 +296,9 @@ class ContactOptions:
                          self.polach_ks, {"none": 0.0, "polach": 1.0, "fastsim": 2.0}[self.saturation],
                          self.max_penetration_m, 1.0 if self.lead else 0.0,
                          {"hertz": 0.0, "strip": 1.0, "strip-uncorrected": 2.0}[self.method], theta, float(timestep),
-                         float(gravity[0]), float(gravity[1]), float(gravity[2])])
+                         float(gravity[0]), float(gravity[1]), float(gravity[2]),
+                         1.0 if self.track == "flexible" else 0.0, self.rail_lateral_stiffness,
+                         self.rail_lateral_damping, self.rail_vertical_stiffness, self.rail_vertical_damping, 1.0])
 
 
 @dataclass(frozen=True)
@@ -321,7 +379,7 @@ def wheelset_contact(table: ContactTable, track: TrackArrays, settings: ContactO
     _contact_kernel(np.ascontiguousarray(table.data), strip_data(table), creep_coefficients(table.poisson),
                     table_parameters(table), track.track, track.ds,
                     track.irr, track.irr_s0, track.irr_ds, settings.vector(), xpos, xmat, qvel,
-                    body_ids, dof_adr, s_state, qfrc, out, np.zeros((0, 19)), np.zeros((0, 13)))
+                    body_ids, dof_adr, s_state, qfrc, out, np.zeros((0, 19)), np.zeros((0, 13)), 0.0)
 
 
 def fastsim_forces(a_m: float, b_m: float, xi_x: float, xi_y: float, spin_1_per_m: float, *,

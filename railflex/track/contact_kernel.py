@@ -20,6 +20,9 @@ from railflex.compiled import KERNEL_SIGNATURE, ctx_f64, ctx_i64
 from railflex.track.contact_geometry import FIELDS
 
 _NF = len(FIELDS)
+_HID_RAIL = 13  # hidden columns of the flexible track's rail state (after the sub-stepping's 13)
+HIDDEN_COLUMNS = _HID_RAIL + 14
+"""Columns of the contact's per-wheelset state (``hidden`` of :func:`_contact_kernel`)."""
 # field indices (railflex.track.contact_geometry.FIELDS)
 _G0, _YR, _ZR, _YW, _GAM, _RAD, _A1, _B1, _CH, _C11, _C22, _C23, _VALID, _KA, _KB = range(15)
 assert FIELDS[_VALID] == "VALID" and FIELDS[_KB] == "KB" and _NF == 15
@@ -191,44 +194,57 @@ def _fastsim(a, b, xi_x, xi_y, spin, nforce, mu, gmod, c11, c22, c23, nx, ny):
 def _scratch_layout(tab, strips, nocol):
     """The one layout of the contact kernel's scratch block: fe, fo, u, v, dx (6 each), pos (3),
     rot, rd (9 each) from 0 to 51, then the starts of ofirst (2 nocol), work (21), vals (the
-    table's fields), sbuf (the strip data, at least 1), sres (6), and the block's end."""
+    table's fields), sbuf (the strip data, at least 1), sres (6), rail (8: a stateless flexible
+    track's rail displacements), and the block's end."""
     o_first = 51
     o_work = o_first + 2 * nocol
     o_vals = o_work + 21
     o_sbuf = o_vals + tab.shape[3]
     o_sres = o_sbuf + max(strips.shape[3], 1)
-    return o_first, o_work, o_vals, o_sbuf, o_sres, o_sres + 6
+    o_rail = o_sres + 6
+    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + 12
 
 
 @numba.njit(cache=True)
 def scratch_size(tab, strips, nocol):
     """Length of the float64 scratch of :func:`_contact_kernel_into` (the kernel's small work
     arrays, carved from one block, :func:`_scratch_layout`)."""
-    return _scratch_layout(tab, strips, nocol)[5]
+    return _scratch_layout(tab, strips, nocol)[6]
 
 
 @numba.njit(cache=True)
 def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett,
-                    xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden):
+                    xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, t):
     """Adds the contact forces of the wheelsets to ``qfrc`` and writes the outputs (see
     :mod:`railflex.track.contact`). sett[9]: sub-stepped contact, omega h_sub of the sub-steps
     (0: explicit), sett[10]: the step h (s), sett[11:14]: gravity; wmass (nw, 19): mass, the
     3x3 body-frame inertia and its inverse of each wheelset; hidden (nw, 13): each wheelset's
     sub-stepping state (the last step's sub-step count, 0: none; the sub-steps' end velocity;
-    the chord velocity given to MuJoCo). Allocates its scratch: the compiled run loops call
-    :func:`_contact_kernel_into` with a scratch block of their context."""
+    the chord velocity given to MuJoCo) and, with at least :data:`HIDDEN_COLUMNS` columns, its
+    flexible track's rail state (see :func:`_contact_kernel_into`); ``t``: the time (s).
+    Allocates its scratch: the compiled run loops call :func:`_contact_kernel_into` with a
+    scratch block of their context."""
     scratch = np.zeros(scratch_size(tab, strips, out.shape[1]))
     _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xpos, xmat, qvel,
-                         body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, scratch)
+                         body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, scratch, t)
 
 
 @numba.njit(cache=True)
 def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett,
-                         xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, scratch):
+                         xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, scratch, t):
     """:func:`_contact_kernel` with its work arrays carved from ``scratch`` (at least
     :func:`scratch_size` long): no allocation per call, and views of a context block (no
     atomic reference counting, unlike arrays allocated here) -- measured: the reference counting of the
-    small arrays allocated per call took about a sixth of a metro step."""
+    small arrays allocated per call took about a sixth of a metro step.
+
+    Flexible track (sett[14] = 1; pads sett[15:19]): with the step h = sett[10] > 0, sett[19] =
+    1 and a rail state in ``hidden[:, 13:27]`` (status, time of the pending state, the rails'
+    displacements at the last step, 4, this step's, 4, and the step before the last, 4) the
+    rails move in time (BDF2); the pending state is committed when a later time is evaluated (an evaluation at the
+    same time recomputes from the same state), and the first evaluation, one after a reset
+    (status 0) or at an earlier time starts from the quasi-static deflection. Otherwise
+    (sett[19] = 0: continuous-time evaluations; no state) the rails are deflected
+    quasi-statically."""
     wh = 0.0
     hstep = 0.0
     nw = body_ids.shape[0]
@@ -237,7 +253,10 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
         hstep = sett[10]
     substep = wh > 0.0 and hstep > 0.0
     nocol = out.shape[1]
-    o_first, o_work, o_vals, o_sbuf, o_sres, end = _scratch_layout(tab, strips, nocol)
+    o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, end = _scratch_layout(tab, strips, nocol)
+    flex = sett.shape[0] >= 20 and sett[14] > 0.5
+    dyn = (flex and sett[19] > 0.5 and sett[10] > 0.0 and hidden.shape[0] >= nw
+           and hidden.shape[1] >= HIDDEN_COLUMNS)
     scratch[:end] = 0.0
     fe = scratch[0:6]
     fo = scratch[6:12]
@@ -253,8 +272,23 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     vals = scratch[o_vals:o_sbuf]
     ns_buf = strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1
     sbuf = scratch[o_sbuf:o_sbuf + ns_buf]
-    sres = scratch[o_sres:end]
+    sres = scratch[o_sres:o_rail]
+    rail = scratch[o_rail:end]
     for iw in range(nw):
+        rmode = 0
+        if dyn:
+            rail = hidden[iw, _HID_RAIL + 2:_HID_RAIL + 14]
+            st = hidden[iw, _HID_RAIL]
+            tp = hidden[iw, _HID_RAIL + 1]
+            if st > 0.5 and t < tp:
+                st = 0.0  # time went backwards: start afresh
+            if st > 1.5 and t > tp:  # commit: the pending state becomes the last step's
+                for k in range(4):
+                    rail[8 + k] = rail[k]
+                    rail[k] = rail[4 + k]
+            rmode = 1 if st > 0.5 else 2
+        elif flex:
+            rmode = 2
         b = body_ids[iw]
         dof = dof_adr[iw]
         for k in range(6):
@@ -263,9 +297,16 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
             for k in range(9):
                 rot[k] = xmat[b, k]
             _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xpos[b], rot, u,
-                             s_state, iw, out, fe, nomass, work, vals, sbuf, sres, 3)
+                             s_state, iw, out, fe, nomass, work, vals, sbuf, sres, 3, rail, rmode)
             for k in range(6):
                 qfrc[dof + k] += fe[k]
+            if dyn:
+                if rmode == 2:  # the quasi-static start is the last two steps' state too (at rest)
+                    for k in range(4):
+                        rail[k] = rail[4 + k]
+                        rail[8 + k] = rail[4 + k]
+                hidden[iw, _HID_RAIL] = 2.0
+                hidden[iw, _HID_RAIL + 1] = t
             continue
         wm = wmass[iw]
         m = wm[0]
@@ -304,7 +345,7 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
                                       + xmat[b, 3 * a + 2] * rd[6 + c])
             # the arc length: three Newton steps from the last step's, one from the last sub-step's
             om2 = _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, pos, rot, v,
-                                   s_state, iw, out, fe, wm, work, vals, sbuf, sres, 3 if isub == 0 else 1)
+                                   s_state, iw, out, fe, wm, work, vals, sbuf, sres, 3 if isub == 0 else 1, rail, 0)
             if isub == 0:
                 ns = int(np.ceil(hstep * np.sqrt(om2) / wh))
                 if ns < 1:
@@ -349,6 +390,11 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
 
 
 _MAXP = 4  # patches per wheelset: tread and flange of each wheel
+_QS_ITER = 6  # Newton steps of the quasi-static rail balance (from the undeflected rail)
+_OUT_RAIL = 18  # WHEEL_OUTPUTS: rail_y, rail_z
+_RAIL_FD = 1e-7  # m: the difference step of the flexible track's Jacobian
+_RAIL_TOL = 1e-12  # m: a rail's Newton iteration ends with a step below this (|dy| + |dz|)
+_DYN_ITER = 8  # at most this many Newton steps per time step
 _STRIP_ITER = 8  # fixed-point iterations of the strip method's effective curvature
 @numba.njit(cache=True)
 def _rotvec(a, b, c, r):
@@ -373,14 +419,19 @@ def _rotvec(a, b, c, r):
 
 @numba.njit(cache=True)
 def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xp, R, qv, s_state, iw,
-                     out, fe, wm, work, vals, sbuf, sres, newton):
+                     out, fe, wm, work, vals, sbuf, sres, newton, rail, rmode):
     """One wheelset's contact forces at the pose (xp, R: position, row-major rotation) and
     velocity ``qv`` (MuJoCo's free-joint velocity: linear in the world, angular in the body
     frame): generalised forces into ``fe`` (6), outputs into rows 2 iw, 2 iw + 1 of ``out``;
     ``work`` (21: seven 3-vectors), ``vals``, ``sbuf``, ``sres``: scratch (see :func:`_contact_kernel`);
     ``newton``: iterations of the arc-length projection from ``s_state[iw]``. Returns the
     largest patch normal frequency squared (1/s^2) if ``wm`` (mass, inertia, inverse
-    inertia) is given, else 0."""
+    inertia) is given, else 0. ``rail`` (8), ``rmode``: the flexible track's rail state
+    (:func:`_contact_kernel_into`): rmode 0 rigid rails; 1 the rails' displacements (left y, z,
+    right y, z) at the last step in rail[0:4] and at the step before in rail[8:12], this step's
+    written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8]."""
+    ky, cyd, kz, czd = sett[15], sett[16], sett[17], sett[18]
+    hrail = sett[10]
     p0, dp, psi0, dpsi, pnom, roff, bd, r0, gmod = (tpar[0], tpar[1], tpar[2], tpar[3], tpar[4],
                                                    tpar[5], tpar[6], tpar[7], tpar[8])
     mu, vmin, dn, ka, ks, sat, maxpen, lead = (sett[0], sett[1], sett[2], sett[3], sett[4], sett[5], sett[6],
@@ -472,155 +523,251 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
         dz = ax2 - r0 * w2 - o[2]
         dlat = dx * latw[0] + dy * latw[1] + dz * latw[2]
         dup = dx * nrmw[0] + dy * nrmw[1] + dz * nrmw[2]
-        pf = sg * (dlat - irr_y) - roff
-        hh = dup - irr_z
         psi = sg * roll
         row = 2 * iw + side
-        for k in range(out.shape[1]):
-            out[row, k] = 0.0
-        out[row, 16] = -1.0  # Hertz index: not evaluated (Hertz method)
-        nbest = -1.0
-        for patch in range(2):
-            wv, fl = _table_lookup(tab, p0, dp, psi0, dpsi, pf, psi, patch, vals)
-            flags |= fl
-            if wv <= 0.0:
-                continue
-            gam = vals[_GAM]
-            rad = vals[_RAD]
-            cg, sgm = np.cos(gam), np.sin(gam)
-            dv = -(vals[_G0] + hh)
-            cth = 1.0
-            sth = 0.0
-            if lead > 0.5 and rn > 1e-6:
-                # slope of the wheel radius along the axle (outwards) at the contact,
-                # dr/du = -sg tan(gam - psi) (psi: roll, mrad: second order in psi)
-                cps = 1.0 - 0.5 * psi * psi
-                rprime = -sg * (sgm * cps - cg * psi) / (cg * cps + sgm * psi)
-                arg = rprime * et / rn
-                # the locus lies at most ~RAD arg^2 / 2 below the axle-plane section
-                if dv + rad * arg * arg <= 0.0:
+        # the rail's displacement (qy along latw, qz along nrmw) on a flexible track, from its
+        # pad balance g(q) = -F_wheel(q) - K q - C q' = 0 (massless rail) by Newton steps with
+        # the Jacobian dF/dq by differences (passes: base, +y, +z; chord steps with the first
+        # Jacobian were measured not to converge at the flange): rmode 1 (BDF2 in time, q' =
+        # (1.5 q - 2 q0 + 0.5 q1) / h from the last two steps' q0, q1) from q0 until a step is
+        # below _RAIL_TOL, at most _DYN_ITER; rmode 2 (quasi-static, C = 0) _QS_ITER steps from the
+        # rail (a fixed count: the force is a smooth function of the pose). Then the force at
+        # the result (phase 3). Rigid (rmode 0): that pass only.
+        qy = 0.0
+        qz = 0.0
+        qy0 = 0.0
+        qz0 = 0.0
+        qy1 = 0.0
+        qz1 = 0.0
+        phase = 3
+        if rmode == 1:
+            qy0 = rail[2 * side]
+            qz0 = rail[2 * side + 1]
+            qy1 = rail[8 + 2 * side]
+            qz1 = rail[9 + 2 * side]
+            qy = qy0
+            qz = qz0
+            phase = 0
+        elif rmode == 2:
+            phase = 0
+        niter = 0
+        fby = 0.0
+        fbz = 0.0
+        fyy = 0.0
+        fzy = 0.0
+        fyz = 0.0
+        fzz = 0.0
+        while True:
+            final = phase == 3
+            ey_q = _RAIL_FD if phase == 1 else 0.0
+            ez_q = _RAIL_FD if phase == 2 else 0.0
+            vqy = 0.0
+            vqz = 0.0
+            if rmode == 1:
+                vqy = (1.5 * (qy + ey_q) - 2.0 * qy0 + 0.5 * qy1) / hrail
+                vqz = (1.5 * (qz + ez_q) - 2.0 * qz0 + 0.5 * qz1) / hrail
+            pf = sg * (dlat - irr_y - (qy + ey_q)) - roff
+            hh = dup - irr_z - (qz + ez_q)
+            fqy = 0.0
+            fqz = 0.0
+            if final:
+                for k in range(out.shape[1]):
+                    out[row, k] = 0.0
+                out[row, 16] = -1.0  # Hertz index: not evaluated (Hertz method)
+            nbest = -1.0
+            for patch in range(2):
+                wv, fl = _table_lookup(tab, p0, dp, psi0, dpsi, pf, psi, patch, vals)
+                if final:
+                    flags |= fl
+                if wv <= 0.0:
                     continue
-                # contact on the yawed wheel: the wheel surface normal is perpendicular to the
-                # rail (t): -cos(th) w.t + sin(th) g.t = r' e_axle.t (contact locus)
-                if arg > 0.9:
-                    arg = 0.9
-                elif arg < -0.9:
-                    arg = -0.9
-                # theta = asin(arg) - atan2(-w.t, g.t), as sine and cosine without trig calls
-                c0 = np.sqrt(1.0 - arg * arg)
-                sth = arg * cb - c0 * sb
-                cth = c0 * cb + arg * sb
-                # the locus point lies below the axle-plane point at the same lateral position
-                # (linear profile about the contact): the vertical gap shrinks by the drop
-                den = cyaw + rprime * sth * syaw
-                if den > 0.1:
-                    dv -= rad * (1.0 - cth) + rprime * rad * sth * syaw * cth / den
-            if dv <= 0.0:
+                gam = vals[_GAM]
+                rad = vals[_RAD]
+                cg, sgm = np.cos(gam), np.sin(gam)
+                dv = -(vals[_G0] + hh)
+                cth = 1.0
+                sth = 0.0
+                if lead > 0.5 and rn > 1e-6:
+                    # slope of the wheel radius along the axle (outwards) at the contact,
+                    # dr/du = -sg tan(gam - psi) (psi: roll, mrad: second order in psi)
+                    cps = 1.0 - 0.5 * psi * psi
+                    rprime = -sg * (sgm * cps - cg * psi) / (cg * cps + sgm * psi)
+                    arg = rprime * et / rn
+                    # the locus lies at most ~RAD arg^2 / 2 below the axle-plane section
+                    if dv + rad * arg * arg <= 0.0:
+                        continue
+                    # contact on the yawed wheel: the wheel surface normal is perpendicular to the
+                    # rail (t): -cos(th) w.t + sin(th) g.t = r' e_axle.t (contact locus)
+                    if arg > 0.9:
+                        arg = 0.9
+                    elif arg < -0.9:
+                        arg = -0.9
+                    # theta = asin(arg) - atan2(-w.t, g.t), as sine and cosine without trig calls
+                    c0 = np.sqrt(1.0 - arg * arg)
+                    sth = arg * cb - c0 * sb
+                    cth = c0 * cb + arg * sb
+                    # the locus point lies below the axle-plane point at the same lateral position
+                    # (linear profile about the contact): the vertical gap shrinks by the drop
+                    den = cyaw + rprime * sth * syaw
+                    if den > 0.1:
+                        dv -= rad * (1.0 - cth) + rprime * rad * sth * syaw * cth / den
+                if dv <= 0.0:
+                    continue
+                dnrm = dv * cg
+                if dnrm > maxpen and final:
+                    flags |= 4
+                # contact frame: e_x = t, e_n = -sg sin(g) lat + cos(g) nrm, e_y = sg cos(g) lat + sin(g) nrm
+                en0 = -sg * sgm * latw[0] + cg * nrmw[0]
+                en1 = -sg * sgm * latw[1] + cg * nrmw[1]
+                en2 = -sg * sgm * latw[2] + cg * nrmw[2]
+                ey_0 = sg * cg * latw[0] + sgm * nrmw[0]
+                ey_1 = sg * cg * latw[1] + sgm * nrmw[1]
+                ey_2 = sg * cg * latw[2] + sgm * nrmw[2]
+                # the contact point: the material point of the undeformed wheel at the contact's
+                # axial coordinate u and rolling radius RAD, at the angle th about the axle (0:
+                # straight below the axle; lead: ahead of it), so that free rolling is
+                # omega = V / RAD and the material velocity has no normal component
+                uu = sg * (bd + vals[_YW])
+                rx = uu * ey0 + rad * (sth * g0 - cth * w0)
+                ry = uu * ey1 + rad * (sth * g1 - cth * w1)
+                rz = uu * ey2 + rad * (sth * g2 - cth * w2)
+                vpx = vx + wy * rz - wz * ry - vqy * latw[0] - vqz * nrmw[0]
+                vpy = vy + wz * rx - wx * rz - vqy * latw[1] - vqz * nrmw[1]
+                vpz = vz + wx * ry - wy * rx - vqy * latw[2] - vqz * nrmw[2]
+                vn = vpx * en0 + vpy * en1 + vpz * en2
+                nforce = vals[_CH] * dnrm * np.sqrt(dnrm) - dn * vn
+                if nforce < 0.0:
+                    nforce = 0.0
+                nforce *= wv
+                sq = np.sqrt(dnrm)
+                a = vals[_A1] * sq
+                bb = vals[_B1] * sq
+                xi_x = (vpx * tw[0] + vpy * tw[1] + vpz * tw[2]) / vref
+                xi_y = (vpx * ey_0 + vpy * ey_1 + vpz * ey_2) / vref
+                # spin about the normal of the right-handed frame (e_x, e_y, e_x x e_y) = sg e_n
+                spin = sg * (wx * en0 + wy * en1 + wz * en2) / vref
+                gab = gmod * a * bb
+                fx = -gab * vals[_C11] * xi_x
+                fy = -gab * (vals[_C22] * xi_y + np.sqrt(a * bb) * vals[_C23] * spin)
+                flin = np.sqrt(fx * fx + fy * fy)
+                fnorm = nforce
+                hidx = -1.0
+                half_width = bb
+                if strip:
+                    # non-elliptic patch: strips of the interpenetration region, FASTSIM on each
+                    _strip_lookup(tab, strips, p0, dp, psi0, dpsi, pf, psi, patch, sbuf)
+                    om = (wx * ey0 + wy * ey1 + wz * ey2) / vref
+                    corr = scorr and vals[_KA] > 0.0 and vals[_KB] > 0.0 and ccoef.shape[1] >= 7
+                    _strip_patch(sbuf, sdy, dv, bb, rad, gam, nforce, xi_x, xi_y, spin, om, mu, gmod, tpar[10],
+                                 vals[_KA], vals[_KB], corr, ccoef, sat < 0.5 or mu <= 0.0, sres)
+                    fx, fy, fnorm = sres[0], sres[1], sres[2]
+                    rx += sres[3] * ey_0
+                    ry += sres[3] * ey_1
+                    rz += sres[3] * ey_2
+                    hidx = sres[4]
+                    half_width = sres[5]
+                elif sat > 1.5 and nforce > 0.0:
+                    fx, fy = _fastsim(a, bb, xi_x, xi_y, spin, nforce, mu, gmod, vals[_C11],
+                                      vals[_C22], vals[_C23], 12, 12)
+                elif sat > 0.5 and flin > 0.0 and nforce > 0.0 and mu > 0.0:
+                    eps = np.pi * flin / (4.0 * mu * nforce)
+                    fsat = 2.0 * mu * nforce / np.pi * (ka * eps / (1.0 + (ka * eps) ** 2) + np.arctan(ks * eps))
+                    sc = fsat / flin
+                    fx *= sc
+                    fy *= sc
+                elif sat > 0.5 and (nforce <= 0.0 or mu <= 0.0):  # includes FASTSIM with N = 0
+                    fx = 0.0
+                    fy = 0.0
+                f0 = fnorm * en0 + fx * tw[0] + fy * ey_0
+                f1 = fnorm * en1 + fx * tw[1] + fy * ey_1
+                f2 = fnorm * en2 + fx * tw[2] + fy * ey_2
+                if rmode > 0:  # the wheel's force along the rail's axes
+                    fqy += f0 * latw[0] + f1 * latw[1] + f2 * latw[2]
+                    fqz += f0 * nrmw[0] + f1 * nrmw[1] + f2 * nrmw[2]
+                if not final:
+                    continue
+                ftot0 += f0
+                ftot1 += f1
+                ftot2 += f2
+                tq0 += ry * f2 - rz * f1
+                tq1 += rz * f0 - rx * f2
+                tq2 += rx * f1 - ry * f0
+                if wm.shape[0] > 0 and nforce > 0.0:
+                    # the patch's normal frequency squared: dN/d(approach) = 1.5 CH sqrt(delta) over
+                    # the wheelset's apparent mass along the normal at the contact point
+                    c0 = ry * en2 - rz * en1
+                    c1 = rz * en0 - rx * en2
+                    c2 = rx * en1 - ry * en0
+                    j3 = R[0] * c0 + R[3] * c1 + R[6] * c2
+                    j4 = R[1] * c0 + R[4] * c1 + R[7] * c2
+                    j5 = R[2] * c0 + R[5] * c1 + R[8] * c2
+                    q = (en0 * en0 + en1 * en1 + en2 * en2) / wm[0]
+                    q += j3 * (wm[10] * j3 + wm[11] * j4 + wm[12] * j5)
+                    q += j4 * (wm[13] * j3 + wm[14] * j4 + wm[15] * j5)
+                    q += j5 * (wm[16] * j3 + wm[17] * j4 + wm[18] * j5)
+                    om2 = 1.5 * vals[_CH] * wv * np.sqrt(dnrm) * q
+                    if om2 > om2max:
+                        om2max = om2
+                out[row, 0] += f0 * nrmw[0] + f1 * nrmw[1] + f2 * nrmw[2]
+                out[row, 1] += -sg * (f0 * latw[0] + f1 * latw[1] + f2 * latw[2])
+                out[row, 2 + patch] = nforce
+                out[row, 4 + patch] = gam
+                if nforce > nbest:
+                    nbest = nforce
+                    out[row, 6] = xi_x
+                    out[row, 7] = xi_y
+                    out[row, 8] = spin
+                    out[row, 13] = fx
+                    out[row, 14] = fy
+                    out[row, 16] = hidx
+                    out[row, 17] = half_width
+                    out[row, 15] = rad * (sth * gt - cth * wt)  # lead: ahead of the axle point at u
+            if final:
+                break
+            if phase == 0:
+                fby = fqy
+                fbz = fqz
+                phase = 1
                 continue
-            dnrm = dv * cg
-            if dnrm > maxpen:
-                flags |= 4
-            # contact frame: e_x = t, e_n = -sg sin(g) lat + cos(g) nrm, e_y = sg cos(g) lat + sin(g) nrm
-            en0 = -sg * sgm * latw[0] + cg * nrmw[0]
-            en1 = -sg * sgm * latw[1] + cg * nrmw[1]
-            en2 = -sg * sgm * latw[2] + cg * nrmw[2]
-            ey_0 = sg * cg * latw[0] + sgm * nrmw[0]
-            ey_1 = sg * cg * latw[1] + sgm * nrmw[1]
-            ey_2 = sg * cg * latw[2] + sgm * nrmw[2]
-            # the contact point: the material point of the undeformed wheel at the contact's
-            # axial coordinate u and rolling radius RAD, at the angle th about the axle (0:
-            # straight below the axle; lead: ahead of it), so that free rolling is
-            # omega = V / RAD and the material velocity has no normal component
-            uu = sg * (bd + vals[_YW])
-            rx = uu * ey0 + rad * (sth * g0 - cth * w0)
-            ry = uu * ey1 + rad * (sth * g1 - cth * w1)
-            rz = uu * ey2 + rad * (sth * g2 - cth * w2)
-            vpx = vx + wy * rz - wz * ry
-            vpy = vy + wz * rx - wx * rz
-            vpz = vz + wx * ry - wy * rx
-            vn = vpx * en0 + vpy * en1 + vpz * en2
-            nforce = vals[_CH] * dnrm * np.sqrt(dnrm) - dn * vn
-            if nforce < 0.0:
-                nforce = 0.0
-            nforce *= wv
-            sq = np.sqrt(dnrm)
-            a = vals[_A1] * sq
-            bb = vals[_B1] * sq
-            xi_x = (vpx * tw[0] + vpy * tw[1] + vpz * tw[2]) / vref
-            xi_y = (vpx * ey_0 + vpy * ey_1 + vpz * ey_2) / vref
-            # spin about the normal of the right-handed frame (e_x, e_y, e_x x e_y) = sg e_n
-            spin = sg * (wx * en0 + wy * en1 + wz * en2) / vref
-            gab = gmod * a * bb
-            fx = -gab * vals[_C11] * xi_x
-            fy = -gab * (vals[_C22] * xi_y + np.sqrt(a * bb) * vals[_C23] * spin)
-            flin = np.sqrt(fx * fx + fy * fy)
-            fnorm = nforce
-            hidx = -1.0
-            half_width = bb
-            if strip:
-                # non-elliptic patch: strips of the interpenetration region, FASTSIM on each
-                _strip_lookup(tab, strips, p0, dp, psi0, dpsi, pf, psi, patch, sbuf)
-                om = (wx * ey0 + wy * ey1 + wz * ey2) / vref
-                corr = scorr and vals[_KA] > 0.0 and vals[_KB] > 0.0 and ccoef.shape[1] >= 7
-                _strip_patch(sbuf, sdy, dv, bb, rad, gam, nforce, xi_x, xi_y, spin, om, mu, gmod, tpar[10],
-                             vals[_KA], vals[_KB], corr, ccoef, sat < 0.5 or mu <= 0.0, sres)
-                fx, fy, fnorm = sres[0], sres[1], sres[2]
-                rx += sres[3] * ey_0
-                ry += sres[3] * ey_1
-                rz += sres[3] * ey_2
-                hidx = sres[4]
-                half_width = sres[5]
-            elif sat > 1.5 and nforce > 0.0:
-                fx, fy = _fastsim(a, bb, xi_x, xi_y, spin, nforce, mu, gmod, vals[_C11],
-                                  vals[_C22], vals[_C23], 12, 12)
-            elif sat > 0.5 and flin > 0.0 and nforce > 0.0 and mu > 0.0:
-                eps = np.pi * flin / (4.0 * mu * nforce)
-                fsat = 2.0 * mu * nforce / np.pi * (ka * eps / (1.0 + (ka * eps) ** 2) + np.arctan(ks * eps))
-                sc = fsat / flin
-                fx *= sc
-                fy *= sc
-            elif sat > 0.5 and (nforce <= 0.0 or mu <= 0.0):  # includes FASTSIM with N = 0
-                fx = 0.0
-                fy = 0.0
-            f0 = fnorm * en0 + fx * tw[0] + fy * ey_0
-            f1 = fnorm * en1 + fx * tw[1] + fy * ey_1
-            f2 = fnorm * en2 + fx * tw[2] + fy * ey_2
-            ftot0 += f0
-            ftot1 += f1
-            ftot2 += f2
-            tq0 += ry * f2 - rz * f1
-            tq1 += rz * f0 - rx * f2
-            tq2 += rx * f1 - ry * f0
-            if wm.shape[0] > 0 and nforce > 0.0:
-                # the patch's normal frequency squared: dN/d(approach) = 1.5 CH sqrt(delta) over
-                # the wheelset's apparent mass along the normal at the contact point
-                c0 = ry * en2 - rz * en1
-                c1 = rz * en0 - rx * en2
-                c2 = rx * en1 - ry * en0
-                j3 = R[0] * c0 + R[3] * c1 + R[6] * c2
-                j4 = R[1] * c0 + R[4] * c1 + R[7] * c2
-                j5 = R[2] * c0 + R[5] * c1 + R[8] * c2
-                q = (en0 * en0 + en1 * en1 + en2 * en2) / wm[0]
-                q += j3 * (wm[10] * j3 + wm[11] * j4 + wm[12] * j5)
-                q += j4 * (wm[13] * j3 + wm[14] * j4 + wm[15] * j5)
-                q += j5 * (wm[16] * j3 + wm[17] * j4 + wm[18] * j5)
-                om2 = 1.5 * vals[_CH] * wv * np.sqrt(dnrm) * q
-                if om2 > om2max:
-                    om2max = om2
-            out[row, 0] += f0 * nrmw[0] + f1 * nrmw[1] + f2 * nrmw[2]
-            out[row, 1] += -sg * (f0 * latw[0] + f1 * latw[1] + f2 * latw[2])
-            out[row, 2 + patch] = nforce
-            out[row, 4 + patch] = gam
-            if nforce > nbest:
-                nbest = nforce
-                out[row, 6] = xi_x
-                out[row, 7] = xi_y
-                out[row, 8] = spin
-                out[row, 13] = fx
-                out[row, 14] = fy
-                out[row, 16] = hidx
-                out[row, 17] = half_width
-                out[row, 15] = rad * (sth * gt - cth * wt)  # lead: ahead of the axle point at u
+            elif phase == 1:
+                fyy = (fqy - fby) / _RAIL_FD
+                fzy = (fqz - fbz) / _RAIL_FD
+                phase = 2
+                continue
+            else:
+                fyz = (fqy - fby) / _RAIL_FD
+                fzz = (fqz - fbz) / _RAIL_FD
+            # the step (dF/dq + K + C / h) dq = g
+            cy = ky
+            cz = kz
+            gy = -fby - ky * qy
+            gz = -fbz - kz * qz
+            if rmode == 1:
+                cy += 1.5 * cyd / hrail
+                cz += 1.5 * czd / hrail
+                gy -= cyd * (1.5 * qy - 2.0 * qy0 + 0.5 * qy1) / hrail
+                gz -= czd * (1.5 * qz - 2.0 * qz0 + 0.5 * qz1) / hrail
+            a11 = fyy + cy
+            a22 = fzz + cz
+            det = a11 * a22 - fyz * fzy
+            dqy = 0.0
+            dqz = 0.0
+            if det > 0.0:
+                dqy = (a22 * gy - fyz * gz) / det
+                dqz = (a11 * gz - fzy * gy) / det
+            qy += dqy
+            qz += dqz
+            niter += 1
+            if rmode == 1:
+                done = abs(dqy) + abs(dqz) <= _RAIL_TOL or niter >= _DYN_ITER
+            else:
+                done = niter >= _QS_ITER
+            phase = 3 if done else 0
+        if rmode > 0:
+            rail[4 + 2 * side] = qy
+            rail[5 + 2 * side] = qz
+            out[row, _OUT_RAIL] = qy
+            out[row, _OUT_RAIL + 1] = qz
         out[row, 9] = pf - pnom
         out[row, 10] = hh
         out[row, 11] = flags
@@ -804,7 +951,7 @@ def _contact_cfunc_body(t, qpos, qvel, xpos, xmat, qfrc, nq, nv, nbody, ctx):
                          scal[1], scal[2], ctx_f64(ctx, 5, 1), numba.carray(xpos, (nbody, 3)),
                          numba.carray(xmat, (nbody, 9)), numba.carray(qvel, (nv,)), ctx_i64(ctx, 6, 1),
                          ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 1), numba.carray(qfrc, (nv,)), out, ctx_f64(ctx, 14, 2),
-                         ctx_f64(ctx, 15, 2), ctx_f64(ctx, 16, 1))
+                         ctx_f64(ctx, 15, 2), ctx_f64(ctx, 16, 1), t)
     bits = 0
     for r in range(out.shape[0]):
         bits |= int(out[r, 11])

@@ -25,7 +25,7 @@ import numpy as np
 from railflex.compiled import CompiledKernel, pack_arrays
 from railflex.errors import ModelError
 from railflex.track.contact import WHEEL_OUTPUTS, ContactOptions, table_parameters, track_arrays
-from railflex.track.contact_kernel import _contact_cfunc, _contact_kernel, scratch_size
+from railflex.track.contact_kernel import HIDDEN_COLUMNS, _contact_cfunc, _contact_kernel, scratch_size
 from railflex.track.strip_contact import creep_coefficients, strip_data
 from railflex.track.contact_geometry import ContactTable, build_contact_table
 
@@ -116,7 +116,7 @@ class WheelRailContact:
         self._sett = settings.vector()
         nw = len(self.wheelsets)
         self._wmass = np.zeros((nw, 19))
-        self._hidden = np.zeros((nw, 13))
+        self._hidden = np.zeros((nw, HIDDEN_COLUMNS))
         self.out = np.zeros((2 * nw, len(WHEEL_OUTPUTS)))
         self.s_state = np.zeros(nw)
         self._bids = np.zeros(nw, dtype=np.int64)
@@ -220,7 +220,7 @@ class WheelRailContact:
         _contact_kernel(self._tab, self._strips, self._ccoef, self._tpar, self.track.track, self.track.ds,
                         self.track.irr, self.track.irr_s0, self.track.irr_ds, self._sett, data.xpos,
                         data.xmat, data.qvel, self._bids, self._dofs, self.s_state,
-                        data.qfrc_applied, self.out, self._wmass, self._hidden)
+                        data.qfrc_applied, self.out, self._wmass, self._hidden, float(t))
         flags = self.out[:, 11]
         if np.any(flags):
             self._note_flags(flags, t)
@@ -323,12 +323,14 @@ class WheelRailContact:
         step on the sub-stepped pose: for the continuous-time evaluations
         (:func:`railflex.mjcf.equilibrium.accelerations`: linearisation, static equilibrium).
         The sub-stepping's velocity state is left alone."""
-        theta = self._sett[9]
+        theta, moving = self._sett[9], self._sett[19]
         self._sett[9] = 0.0
+        self._sett[19] = 0.0  # flexible track: rails deflected quasi-statically
         try:
             yield self
         finally:
             self._sett[9] = theta
+            self._sett[19] = moving
 
     def static_state(self, wheel_load_n: float) -> tuple[float, float]:
         """Height of the axle above the rail-top plane (m) and rolling radius (m) of a

@@ -168,7 +168,7 @@ def seated_pose(contact, *, s0: float, lateral: float = 0.0, yaw: float = 0.0, l
                         contact.track.ds, contact.track.irr,
                         contact.track.irr_s0, contact.track.irr_ds, sett, xpos, xmat, np.zeros(6),
                         np.array([1], dtype=np.int64), np.array([0], dtype=np.int64), np.array([float(s0)]),
-                        qfrc, out, np.zeros((0, 19)), np.zeros((0, 13)))
+                        qfrc, out, np.zeros((0, 19)), np.zeros((0, 13)), 0.0)
         return np.array([qfrc[:3] @ n - load_n, qfrc[3]])
 
     h0, _ = contact.static_state(0.5 * load_n)
