@@ -66,11 +66,12 @@ def test_contact_options_check_the_normal_force_law():
         ContactOptions(substep_omega_h=0.0)
 
 
-def _curve_metrics(dt, normal=None):
+def _curve_metrics(dt, track, normal=None):
     from railflex.scenarios import metro_curve
     from railflex.scenarios.runner import run_scenario
 
-    overrides = ["duration=8.5", "cases=regular", "variants=uncontrolled", "output_rate_hz=500", f"timestep={dt}"]
+    overrides = ["duration=8.5", "cases=regular", "variants=uncontrolled", "output_rate_hz=500", f"timestep={dt}",
+                 f"track={track}"]
     if normal is None:
         result, _ = run_scenario("metro-curve", overrides=overrides)
     else:  # the same set-up with the contact's normal force law replaced
@@ -78,7 +79,7 @@ def _curve_metrics(dt, normal=None):
 
         def element(cfg, params):
             el = original(cfg, params)
-            el.settings = ContactOptions(normal=normal)
+            el.settings = ContactOptions(normal=normal, track=track)
             el._sett = el.settings.vector()
             return el
 
@@ -91,41 +92,48 @@ def _curve_metrics(dt, normal=None):
     return m["y_over_q_max"], m["weighted_rms"], result
 
 
+def _within(got, want, rel):
+    return all(got[name] == pytest.approx(ref, rel=rel) for name, ref in want.items())
+
+
 def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
     # metro-curve through the curve entry and the whole arc (8.5 s: s = 30-219 m, the arc ends
     # at 200 m), ERRI B176 high: 2 m sliding-mean Y/Q of the leading wheelsets' wheels and the
-    # ISO 2631 Wk weighted RMS at the nine floor points, sub-stepped contact at 1 ms against
-    # the explicit contact at 0.125 ms (the issue's tolerance: 1 %). Measured: Y/Q within
-    # 0.03-0.70 %, weighted RMS 0.17-0.48 %; the explicit contact at 1 ms: Y/Q 0.40-3.17 %,
-    # weighted RMS 0.14-1.24 % off (0.19-2.17 % before the step-matched modes). This is the
-    # shipped track seed; on seeds 2-4 the sub-stepped 1 ms Y/Q was up to 4.6 % off (and the
-    # explicit 0.5 ms 2.25 %: the wheels' moments of lift, see railflex.track.contact)
-    yq_ref, wk_ref, fine = _curve_metrics(1.25e-4, normal="explicit")
-    yq, wk, _ = _curve_metrics(1e-3)
-    for name, ref in yq_ref.items():
-        assert yq[name] == pytest.approx(ref, rel=0.01), name
-    for name, ref in wk_ref.items():
-        assert wk[name] == pytest.approx(ref, rel=0.01), name
-    assert max(yq_ref.values()) > 0.5  # flange contact of the leading outer wheels
-    # the comparison discriminates: the explicit contact at 1 ms is off by more than 2 %
-    yq_exp, wk_exp, _ = _curve_metrics(1e-3, normal="explicit")
+    # ISO 2631 Wk weighted RMS at the nine floor points at 1 ms against 0.125 ms (the issue's
+    # tolerance: 1 %). On the flexible track (the scenario's default; explicit contact) over 14
+    # s, uncontrolled and observer, track seeds 1-4: Y/Q within 0.76 %, Wk within 1.05 %
+    # (0.5 ms: 0.33 %, 0.50 %), no wheel lift. On rigid rails the sub-stepped contact holds it
+    # on this seed (Y/Q 0.03-0.70 %, Wk 0.17-0.48 %) but not on seeds 2-4 (Y/Q 4.6 %): the
+    # leading wheelsets' flange oscillation, whose wheels lift for moments even at 0.125 ms
+    yq_ref, wk_ref, fine = _curve_metrics(1.25e-4, "flexible")
+    yq, wk, coarse = _curve_metrics(1e-3, "flexible")
+    assert _within(yq, yq_ref, 0.01) and _within(wk, wk_ref, 0.01), (yq, yq_ref, wk, wk_ref)
+    assert max(yq_ref.values()) > 0.4  # flange contact of the leading outer wheels
+    for run in (fine, coarse):
+        assert max(run.metrics["cases"]["regular"]["variants"]["uncontrolled"]["wheel_lift_s"].values()) == 0.0
+    # rigid rails: the sub-stepped contact at 1 ms, against the explicit one at 0.125 ms
+    yq_ref, wk_ref, rigid = _curve_metrics(1.25e-4, "rigid", normal="explicit")
+    yq, wk, _ = _curve_metrics(1e-3, "rigid")
+    assert _within(yq, yq_ref, 0.01) and _within(wk, wk_ref, 0.01), (yq, yq_ref, wk, wk_ref)
+    # the comparison discriminates: the explicit contact on rigid rails at 1 ms is off by more than 2 %
+    yq_exp, wk_exp, _ = _curve_metrics(1e-3, "rigid", normal="explicit")
     worst = max(abs(yq_exp[n] / yq_ref[n] - 1.0) for n in yq_ref)
     assert worst > 0.02
     assert max(abs(wk_exp[n] / wk_ref[n] - 1.0) for n in wk_ref) > 0.01
-    # the wheels lift for moments even at 0.125 ms (Q < 1 kN, Y/Q undefined and counted as 0): the
-    # metrics and the notes say for how long, counted independently here from the yq/ channels
-    # (exactly 0 only where the wheel is lifted)
-    lift = fine.metrics["cases"]["regular"]["variants"]["uncontrolled"]["wheel_lift_s"]
-    series = fine.run("regular", "uncontrolled").series
-    fs = fine.config.output_rate_hz
-    start = int(round(fine.config.settle * fs))
+    # on rigid rails the wheels lift for moments even at 0.125 ms (Q < 1 kN, Y/Q undefined and
+    # counted as 0): the metrics and the notes say for how long, counted independently here
+    # from the yq/ channels (exactly 0 only where the wheel is lifted)
+    lift = rigid.metrics["cases"]["regular"]["variants"]["uncontrolled"]["wheel_lift_s"]
+    series = rigid.run("regular", "uncontrolled").series
+    fs = rigid.config.output_rate_hz
+    start = int(round(rigid.config.settle * fs))
     for name in yq_ref:
         assert lift[name] == pytest.approx(np.count_nonzero(series[f"yq/{name}"][start:] == 0.0) / fs)
     assert max(lift.values()) > 0.0
-    assert "Wheels lifted" in fine.notes
+    assert "Wheels lifted" in rigid.notes and "Wheels lifted" not in fine.notes
     from railflex.viz.report import markdown_summary
 
-    row = next(line for line in markdown_summary(fine, []).splitlines()
+    row = next(line for line in markdown_summary(rigid, []).splitlines()
                if line.startswith("| uncontrolled") and "; lifted: " in line)  # the report's Y/Q row says it too
     assert all(f"{w} {1e3 * x:.0f} ms" in row.split("; lifted: ")[1] for w, x in lift.items() if x > 0)
 
@@ -182,7 +190,7 @@ def test_linearisation_sees_the_continuous_contact_force():
     from railflex.scenarios.metro_common import build_design
 
     cfg = metro_curve.MetroCurveConfig(timestep=1e-3, output_rate_hz=500.0, cases=("regular",),
-                                       variants=("uncontrolled",))
+                                       variants=("uncontrolled",), track="rigid")
     vehicle, sim, _ = metro_curve.rolling_simulation(cfg, build_design(cfg.control))
     v = sim.vehicle
     contact = sim.force_elements[0]

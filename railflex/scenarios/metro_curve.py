@@ -5,9 +5,9 @@ R = 250 m with 0.15 m cant, 50 m transition, 150 m straight; v = 22.22 m/s (abou
 unbalanced lateral acceleration); synthetic ERRI B176 "high" irregularities (vertical,
 alignment, cross-level; wavelengths 1-150 m as in metro-straight: with the synthesis default of
 3-150 m nothing above 7.4 Hz reached the car body, uncontrolled mid_centre 0.067 m/s^2 and no
-control gain, now 0.146 -> 0.079 under ZRmB; Y/Q of wheelset 1 right 0.652 uncontrolled vs
-0.596 under ZRmB, within the time-step scatter of that wheel's flange contact, 0.616-0.669, see
-:mod:`railflex.track.contact`), faded in over 20 m just ahead of the leading wheelset (the vehicle
+control gain; on the flexible track at 0.5 ms, 14 s, seed 1: mid_centre 0.1475 -> 0.0791
+m/s^2 under ZRmB, Y/Q of wheelset 1 right 0.524 in both -- on rigid rails 0.146 -> 0.079 and
+0.592, raised by the flange oscillation, see below), faded in over 20 m just ahead of the leading wheelset (the vehicle
 starts on the perfect rails of its static equilibrium and is on the full irregularities from
 t = 1.6 s; without the fade the rails under the wheels step by up to 5 mm at t = 0, the impact
 rings the car body's 8.6 Hz bending well into the metrics and makes them depend on the time
@@ -15,7 +15,11 @@ step: see :class:`~railflex.track.WheelRailContact`; measured: mid-car weighted 
 0.159 / 0.283 m/s^2 at 0.125 / 0.25 / 0.5 ms before, 0.0668 / 0.0676 / 0.0666 with the fade; 3-150 m
 and the earlier anti-roll bars; now 0.1452 / 0.1459 / 0.1455).
 The vehicle runs with free wheelsets on the wheel-rail contact of railflex.track (S1002 on
-UIC60 1:40, table for the metro's 0.42 m wheels), starting at s = 30 m on the first straight,
+UIC60 1:40, table for the metro's 0.42 m wheels) on the flexible track (``track``: the rails
+on the track's stiffness and damping, :mod:`railflex.track.contact`, "Flexible track"; on
+``"rigid"`` rails the leading wheelsets at flange contact oscillate at 177 Hz on the Hertz
+springs and their wheels lift for moments, which makes Y/Q move by a few percent with the
+time step and the track seed), starting at s = 30 m on the first straight,
 settled on the rails by railflex.mjcf when it can (else it settles dynamically, the notes say
 so); the first ``settle`` seconds are excluded from the metrics.
 
@@ -79,8 +83,9 @@ Case = Literal["regular", "fault1", "fault2"]
 FADE_IN_M = 20.0  # m: irregularities faded in ahead of the leading wheelset (WheelRailContact.fade_in_m)
 WHEELS = {"wheelset1_left": 0, "wheelset1_right": 1, "wheelset3_left": 4, "wheelset3_right": 5}
 SUBSTEP_ABOVE_S = 5e-4
-"""s: above this time step the contact is sub-stepped (``ContactOptions(normal="substep")``), up to it
-explicit. Measured over 14 s against the explicit contact at 0.125 ms (Y/Q of the four wheels,
+"""s: on rigid rails (``track = "rigid"``) above this time step the contact is sub-stepped
+(``ContactOptions(normal="substep")``), up to it explicit; on the flexible track it is explicit
+at every step. Measured on rigid rails over 14 s against the explicit contact at 0.125 ms (Y/Q of the four wheels,
 Wk weighted RMS at the nine floor points, uncontrolled and observer): explicit 0.5 ms within
 0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, 19x real
 time against 13-17.5x at the explicit 0.5 ms (controlled, ``railflex bench``; the contact's
@@ -104,9 +109,10 @@ class MetroCurveConfig:
     level: Literal["none", "low", "high"] = param("high", doc="ERRI B176 'high' irregularities ('none': perfect track)")
     friction: float = param(ContactOptions.friction, gt=0.0, le=1.0,
                             doc="wheel-rail friction: the contact's force law and the Nadal limit")
-    track: Literal["rigid", "flexible"] = param(ContactOptions.track,
-                                                doc="rails: 'rigid' or 'flexible' (on the track's stiffness and damping, "
-                                                    "ContactOptions.track)")
+    track: Literal["rigid", "flexible"] = param("flexible",
+                                                doc="rails: 'flexible' (on the track's stiffness and damping, "
+                                                    "ContactOptions.track) or 'rigid' (its leading wheelsets then "
+                                                    "oscillate at the flange and lift for moments)")
     fault_force_n: float = param(25000.0, gt=0.0, unit="N", doc="F_max of faults 1 and 2")
     fault_frequency_hz: float = param(10.0, gt=0.0, unit="Hz", doc="fault 1")
     fault2_time_s: float = param(8.89, ge=0.0, unit="s", doc="step of fault 2 (seed: time of max Y/Q)")

@@ -57,7 +57,8 @@ patches, with a Hertz validity index (output ``patch_index``; -1 with the Hertz 
 
 Outside the table (lateral |p - p_nominal| beyond the table, roll beyond +-psi_max) the
 state is clamped to the table edge, the force is computed there and a flag bit is set
-(1: lateral, 2: roll, 4: penetration above ``max_penetration_m``, 8: track end); forces are
+(1: lateral, 2: roll, 4: penetration above ``max_penetration_m``, 8: track end; 16: the
+flexible track's rail balance unconverged, below); forces are
 never NaN. :class:`~railflex.track.force_element.WheelRailContact` warns on flags.
 
 Time step: by default (``ContactOptions(normal="explicit")``) the creep and Hertz forces are
@@ -154,7 +155,10 @@ rail profile like an irregularity (p and h above), the contact's normal damping 
 creepages take the velocity relative to the moving rail, and in each step the kernel solves
 the rail's force balance -F_wheel(q) - K q - C q' = 0 with q' by BDF2 from the last two
 steps' q (L-stable: the rail's own relaxation, ~0.3 ms, needs no short step), by Newton
-steps with the Jacobian of the wheel's forces by differences, to 1e-12 m. Continuous-time
+steps from the extrapolation of the last two steps with the Jacobian of the wheel's forces
+by differences (kept from step to step while its chord steps converge), until the next
+step would change q' by less than 1 um/s (3.7 evaluations of a wheel's patches per step on
+metro-curve at 1 ms, against one on rigid rails). Continuous-time
 evaluations (static equilibrium, linearisation) and direct kernel calls deflect the rails
 quasi-statically (C = 0, the rail at rest under d_n); so does the first step of a run.
 The defaults -- vertical 100 MN/m and 150 kN s/m, lateral 40 MN/m and 100 kN s/m per rail

@@ -22,6 +22,10 @@ from railflex.track.contact_geometry import FIELDS
 _NF = len(FIELDS)
 _HID_RAIL = 13  # hidden columns of the flexible track's rail state (after the sub-stepping's 13)
 HIDDEN_COLUMNS = _HID_RAIL + 14
+FLAG_RAIL = 16
+"""Flag bit: the flexible track's rail balance did not converge within the step's Newton steps."""
+N_FLAGS = 5
+"""The flag bits of the wheel outputs' ``flags`` column: 1, 2, 4, 8, :data:`FLAG_RAIL`."""
 """Columns of the contact's per-wheelset state (``hidden`` of :func:`_contact_kernel`)."""
 # field indices (railflex.track.contact_geometry.FIELDS)
 _G0, _YR, _ZR, _YW, _GAM, _RAD, _A1, _B1, _CH, _C11, _C22, _C23, _VALID, _KA, _KB = range(15)
@@ -393,8 +397,11 @@ _MAXP = 4  # patches per wheelset: tread and flange of each wheel
 _QS_ITER = 6  # Newton steps of the quasi-static rail balance (from the undeflected rail)
 _OUT_RAIL = 18  # WHEEL_OUTPUTS: rail_y, rail_z
 _RAIL_FD = 1e-7  # m: the difference step of the flexible track's Jacobian
-_RAIL_TOL = 1e-12  # m: a rail's Newton iteration ends with a step below this (|dy| + |dz|)
+_RAIL_TOL_V = 1e-6  # m/s: a rail's Newton iteration ends when the next step is predicted below this times h
+_RAIL_QUAD = 1e5  # 1/m: that prediction, |next step| <= _RAIL_QUAD |step|^2 (measured on metro-curve:
+#                   median 4e3, 95th percentile 4e4: Newton's quadratic convergence)
 _DYN_ITER = 8  # at most this many Newton steps per time step
+_RAIL_BACK = 6  # at most this many halvings of a Newton step that raised the residual
 _STRIP_ITER = 8  # fixed-point iterations of the strip method's effective curvature
 @numba.njit(cache=True)
 def _rotvec(a, b, c, r):
@@ -527,12 +534,14 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
         row = 2 * iw + side
         # the rail's displacement (qy along latw, qz along nrmw) on a flexible track, from its
         # pad balance g(q) = -F_wheel(q) - K q - C q' = 0 (massless rail) by Newton steps with
-        # the Jacobian dF/dq by differences (passes: base, +y, +z; chord steps with the first
-        # Jacobian were measured not to converge at the flange): rmode 1 (BDF2 in time, q' =
-        # (1.5 q - 2 q0 + 0.5 q1) / h from the last two steps' q0, q1) from q0 until a step is
-        # below _RAIL_TOL, at most _DYN_ITER; rmode 2 (quasi-static, C = 0) _QS_ITER steps from the
-        # rail (a fixed count: the force is a smooth function of the pose). Then the force at
-        # the result (phase 3). Rigid (rmode 0): that pass only.
+        # the Jacobian dF/dq by differences (passes: base, +y, +z). rmode 1: BDF2 in time,
+        # q' = (1.5 q - 2 q0 + 0.5 q1) / h from the last two steps' q0, q1, starting from their
+        # extrapolation 2 q0 - q1; the Jacobian is kept (chord steps: one pass each) while the
+        # steps shrink tenfold, and the iteration ends when the next step is predicted below
+        # _RAIL_TOL_V h (at most _DYN_ITER steps; measured on metro-curve at 1 ms: 5.5 passes
+        # per wheel and step on average). rmode 2 (quasi-static, C = 0): _QS_ITER full Newton
+        # steps from the undeflected rail (a fixed count: the force is a smooth function of the
+        # pose). Then the force at the result (phase 3). Rigid (rmode 0): that pass only.
         qy = 0.0
         qz = 0.0
         qy0 = 0.0
@@ -545,12 +554,21 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
             qz0 = rail[2 * side + 1]
             qy1 = rail[8 + 2 * side]
             qz1 = rail[9 + 2 * side]
-            qy = qy0
-            qz = qz0
+            qy = 2.0 * qy0 - qy1  # start: extrapolated from the last two steps
+            qz = 2.0 * qz0 - qz1
             phase = 0
         elif rmode == 2:
             phase = 0
         niter = 0
+        fresh_jac = True
+        last_step = 0.0
+        jac_step = 0.0
+        gy = 0.0
+        gz = 0.0
+        gprev = 0.0
+        nback = 0
+        dqy = 0.0
+        dqz = 0.0
         fby = 0.0
         fbz = 0.0
         fyy = 0.0
@@ -725,10 +743,28 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
             if final:
                 break
             if phase == 0:
+                # the residual g at the base point; a Newton step that raised it is halved
+                # (backtracking: the table's kinks can make the iteration cycle)
+                gy = -fqy - ky * qy
+                gz = -fqz - kz * qz
+                if rmode == 1:
+                    gy -= cyd * (1.5 * qy - 2.0 * qy0 + 0.5 * qy1) / hrail
+                    gz -= czd * (1.5 * qz - 2.0 * qz0 + 0.5 * qz1) / hrail
+                gnorm = abs(gy) + abs(gz)
+                if niter > 0 and gnorm > gprev and nback < _RAIL_BACK:
+                    dqy *= 0.5
+                    dqz *= 0.5
+                    qy -= dqy
+                    qz -= dqz
+                    nback += 1
+                    continue
+                gprev = gnorm
+                nback = 0
                 fby = fqy
                 fbz = fqz
-                phase = 1
-                continue
+                if fresh_jac:
+                    phase = 1
+                    continue
             elif phase == 1:
                 fyy = (fqy - fby) / _RAIL_FD
                 fzy = (fqz - fbz) / _RAIL_FD
@@ -740,28 +776,36 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
             # the step (dF/dq + K + C / h) dq = g
             cy = ky
             cz = kz
-            gy = -fby - ky * qy
-            gz = -fbz - kz * qz
             if rmode == 1:
                 cy += 1.5 * cyd / hrail
                 cz += 1.5 * czd / hrail
-                gy -= cyd * (1.5 * qy - 2.0 * qy0 + 0.5 * qy1) / hrail
-                gz -= czd * (1.5 * qz - 2.0 * qz0 + 0.5 * qz1) / hrail
             a11 = fyy + cy
             a22 = fzz + cz
             det = a11 * a22 - fyz * fzy
             dqy = 0.0
             dqz = 0.0
-            if det > 0.0:
+            if det > 0.0:  # (never otherwise: K + C / h dominates; then no step)
                 dqy = (a22 * gy - fyz * gz) / det
                 dqz = (a11 * gz - fzy * gy) / det
             qy += dqy
             qz += dqz
             niter += 1
             if rmode == 1:
-                done = abs(dqy) + abs(dqz) <= _RAIL_TOL or niter >= _DYN_ITER
+                # the next step is predicted below _RAIL_QUAD |this step| |the step with the
+                # current Jacobian| (Newton: quadratic); the Jacobian is kept (chord steps)
+                # while the steps shrink tenfold
+                step = abs(dqy) + abs(dqz)
+                if fresh_jac:
+                    jac_step = step
+                done = _RAIL_QUAD * step * jac_step <= _RAIL_TOL_V * hrail
+                if not done and niter >= _DYN_ITER:
+                    done = True
+                    flags |= FLAG_RAIL
+                fresh_jac = niter > 1 and step > 0.1 * last_step
+                last_step = step
             else:
                 done = niter >= _QS_ITER
+                fresh_jac = True
             phase = 3 if done else 0
         if rmode > 0:
             rail[4 + 2 * side] = qy
@@ -958,7 +1002,7 @@ def _contact_cfunc_body(t, qpos, qvel, xpos, xmat, qfrc, nq, nv, nbody, ctx):
     if bits != 0:
         count = ctx_i64(ctx, 10, 1)
         first = ctx_f64(ctx, 11, 1)
-        for k in range(4):
+        for k in range(N_FLAGS):
             if bits & (1 << k):
                 if count[k] == 0:
                     first[k] = t

@@ -25,7 +25,7 @@ import numpy as np
 from railflex.compiled import CompiledKernel, pack_arrays
 from railflex.errors import ModelError
 from railflex.track.contact import WHEEL_OUTPUTS, ContactOptions, table_parameters, track_arrays
-from railflex.track.contact_kernel import HIDDEN_COLUMNS, _contact_cfunc, _contact_kernel, scratch_size
+from railflex.track.contact_kernel import HIDDEN_COLUMNS, N_FLAGS, _contact_cfunc, _contact_kernel, scratch_size
 from railflex.track.strip_contact import creep_coefficients, strip_data
 from railflex.track.contact_geometry import ContactTable, build_contact_table
 
@@ -37,7 +37,10 @@ FADE_MARGIN_M = 1.0
 _FLAG_TEXT = ("lateral position outside the contact table (clamped)",
               "roll outside the contact table (clamped)",
               "penetration above the Hertz range",
-              "wheelset beyond the track ends (straight extension)")
+              "wheelset beyond the track ends (straight extension)",
+              "flexible track: the rails' force balance did not converge within the step (the rail state is "
+              "the last iterate)")
+assert len(_FLAG_TEXT) == N_FLAGS
 
 
 def default_contact_table(*, rail_inclination: str = "1:40", gauge_m: float = 1.435) -> ContactTable:
@@ -123,7 +126,7 @@ class WheelRailContact:
         self._dofs = np.zeros(nw, dtype=np.int64)
         self._warned: set[int] = set()
         self.warn = warn
-        self.flag_counts = np.zeros(4, dtype=np.int64)
+        self.flag_counts = np.zeros(N_FLAGS, dtype=np.int64)
 
     def _use_table(self, table: ContactTable) -> None:
         self.table = table
@@ -227,7 +230,7 @@ class WheelRailContact:
 
     def _note_flags(self, flags, t) -> None:
         bits = np.bitwise_or.reduce(flags.astype(np.int64))
-        for k in range(4):
+        for k in range(N_FLAGS):
             if bits & (1 << k):
                 self._count_flag(k, 1, t)
 
@@ -243,8 +246,8 @@ class WheelRailContact:
         forces and outputs as :meth:`apply`, state (arc lengths, outputs) in this element."""
         fn = _contact_cfunc()
         self._scal = np.array([self.track.ds, self.track.irr_s0, self.track.irr_ds])
-        self._fcount = np.zeros(4, np.int64)
-        self._ftime = np.zeros(4)
+        self._fcount = np.zeros(N_FLAGS, np.int64)
+        self._ftime = np.zeros(N_FLAGS)
         scratch = np.zeros(int(scratch_size(self._tab, self._strips, self.out.shape[1])))
         arrays = (self._tab, self._tpar, self.track.track, self._scal, self.track.irr, self._sett, self._bids,
                   self._dofs, self.s_state, self.out, self._fcount, self._ftime, self._strips, self._ccoef,
@@ -254,7 +257,7 @@ class WheelRailContact:
             raise ModelError(f"WheelRailContact '{self.name}': output buffer is not contiguous")
 
         def after_chunk(t):
-            for k in range(4):
+            for k in range(N_FLAGS):
                 if self._fcount[k]:
                     self._count_flag(k, int(self._fcount[k]), float(self._ftime[k]))
                     self._fcount[k] = 0

@@ -218,7 +218,8 @@ def metro_contact_rtf(duration: float = 2.0, overrides=()) -> dict:
 
 
 METRO_1MS = ("timestep=0.001", "output_rate_hz=500")
-"""metro-curve at 1 ms: the contact sub-stepped (railflex.track.contact, "Time step")."""
+"""metro-curve at 1 ms (its flexible track: the explicit contact with the rails' balance per step,
+railflex.track.contact, "Flexible track")."""
 
 
 class _ZeroController:
