@@ -161,7 +161,7 @@ converge; a step that raises the residual is halved), until the next step would 
 by less than 1 um/s (5.5 evaluations of a wheel's patches per step on metro-curve at 1 ms,
 against one on rigid rails; a Jacobian kept from step to step, 3.7, was measured to lose the
 balance at 0.125 ms). A step whose balance did not converge sets flag 16 (on metro-curve at
-1 ms: 15 of 56,000 wheel samples over 14 s, where the table's kinks leave no root). Continuous-time
+1 ms: 15 of 56,000 wheel samples over 14 s; the cause is not known). Continuous-time
 evaluations (static equilibrium, linearisation) and direct kernel calls deflect the rails
 quasi-statically (C = 0, the rail at rest under d_n); so does the first step of a run.
 The defaults -- vertical 100 MN/m and 150 kN s/m, lateral 40 MN/m and 100 kN s/m per rail
