@@ -13,9 +13,12 @@
 - ``metro_vehicle_rtf``: the full metro vehicle (17 modes + 12 FRMs, two bogies, four free
   wheelsets on the S1002/UIC60 wheel-rail contact of railflex.track, ``metro-curve``'s seed
   curve with ERRI B176 high irregularities faded in, 12 stacks, ZRmB with LQ observer, 0.5 ms)
-  (:func:`metro_contact_rtf`); ``details["metro_vehicle_1ms"]``: the same at 1 ms with the
-  sub-stepped contact (within 1 % of the 0.125 ms metrics, tests/test_track_substep.py);
-  measured 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x (29-38 us per 0.5 ms step).
+  (:func:`metro_contact_rtf`; metro-curve's flexible track, :mod:`railflex.track.contact`);
+  ``details["metro_vehicle_1ms"]``: the same at 1 ms (Y/Q within 0.76 %, Wk 1.03 % of the
+  0.125 ms metrics over four track seeds, tests/test_track_substep.py). Measured on rigid
+  rails (the sub-stepped contact at 1 ms): 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x
+  (29-38 us per 0.5 ms step); the flexible track's rails cost a 0.5 ms step 6 us more (native,
+  side by side: 19.3x against 25.6x), at 1 ms about what the sub-steps cost (25.6x, 25.2x).
   ``details["metro_vehicle_kinematic"]`` (``..._native``: the same on the native engine):
   ``metro-straight``'s
   nominal vehicle on the kinematic track input through
@@ -38,9 +41,10 @@ from 0.24 % to 0.017 %, which Exudyn's trapezoidal rule reaches at about 0.19 ms
 1.53-1.72); ``fe_pipeline_s`` 0.05-0.09 s, metro car body 5.7-7.9 s.
 What blocks the two real-time targets: MuJoCo's own ``mj_step`` is 35-50 % of a step (CRB and
 factorisation of the 39/71-DOF trees with the modal DOFs, passive forces) and the time step
-cannot grow: the contact vehicle needs <= 0.5 ms with the explicit contact (at 1 ms it
-mistunes the wheelsets' contact mode, :mod:`railflex.track.contact`; the sub-stepped contact
-runs 1 ms, ``details["metro_vehicle_1ms"]``), so ``mj_step`` alone takes 18-30 ms per
+cannot grow: on rigid rails the contact vehicle needs <= 0.5 ms with the explicit contact (at
+1 ms it mistunes the wheelsets' contact mode, :mod:`railflex.track.contact`; the sub-stepped
+contact runs 1 ms), on the flexible track 0.5 ms keeps the metrics within 0.5 % and 1 ms
+within about 1 % (``details["metro_vehicle_1ms"]``), so ``mj_step`` alone takes 18-30 ms per
 simulated second there. The controllers run inside the compiled loop (before: called from
 Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is our kernel.
 - ``native_step_rtf``: the controlled beam vehicle with every railflex force inside MuJoCo's
@@ -392,8 +396,8 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
 def native_step_bench(duration: float = 2.0, *, contact: bool = True) -> dict:
     """The native step (:mod:`railflex.mjcf.native`) against the reference loop, side by side:
     the controlled beam vehicle and (``contact``) the controlled metro vehicle on the wheel-rail
-    contact, at metro-curve's 0.5 ms (explicit contact) and at 1 ms (sub-stepped contact,
-    ``metro_contact_1ms``) (:func:`_native_vs_reference`)."""
+    contact, at metro-curve's 0.5 ms and at 1 ms (``metro_contact_1ms``), both on its flexible
+    track (:func:`_native_vs_reference`)."""
     out = {"beam_vehicle": _native_vs_reference(*_beam_setup(duration), duration)}
     if contact:
         out["metro_contact"] = _native_vs_reference(*_contact_setup(), min(duration, 1.0))
@@ -597,7 +601,7 @@ def _simulation_benches(details: dict, quick: bool, say) -> None:
     except Exception as exc:  # the contact set-up belongs to other parts: fall back, say why
         details["metro_vehicle"] = dict(details["metro_vehicle_kinematic"],
                                         note=f"contact run failed ({type(exc).__name__}: {exc}); kinematic figure")
-    say("metro vehicle on the sub-stepped wheel-rail contact at 1 ms ...")
+    say("metro vehicle on the wheel-rail contact at 1 ms ...")
     details["metro_vehicle_1ms"] = metro_contact_rtf(1.0 if quick else 3.0, METRO_1MS)
     say("native step (forces inside mj_step) vs the reference loop ...")
     details["native_step"] = native_step_bench(1.0 if quick else 3.0)
