@@ -108,7 +108,7 @@ def test_exported_metro_vehicle_on_the_wheel_rail_contact(tmp_path):
     ref = sim.run(T, controller=make_controller(cfg, design, "observer", "regular", vehicle))
     nm = native_simulation(sim, T, controller=make_controller(cfg, design, "observer", "regular", vehicle))
     ex = plugin_export.export_mjcf(nm, tmp_path / "metro")
-    check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nm)
+    check_against_reference(fresh_process_run(ex, ref.steps, tmp_path), ref, nm, min_floor_acc=0.02)
 
 
 @pytest.mark.parametrize("track", ["rigid", "flexible"])

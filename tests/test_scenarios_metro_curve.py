@@ -30,8 +30,9 @@ def test_wheel_loads_carry_the_vehicle(curve):
 def test_fault1_drives_the_actuators_at_10_hz(curve):
     s = curve.run("fault1", "uncontrolled").series
     f = s["actuator/a1/force"]
-    assert np.abs(f).max() == pytest.approx(25e3, rel=1e-6)
     t = s.axis
+    # the harmonic's largest sample (+-F_max sin(2 pi 10 t) at the recorded times)
+    assert np.abs(f).max() == pytest.approx(25e3 * np.abs(np.sin(2 * np.pi * 10.0 * t)).max(), rel=1e-6)
     spectrum = np.abs(np.fft.rfft(f * np.hanning(f.size)))
     assert np.fft.rfftfreq(f.size, t[1] - t[0])[np.argmax(spectrum)] == pytest.approx(10.0, abs=0.5)
     regular = curve.run("regular", "uncontrolled").series

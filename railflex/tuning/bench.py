@@ -12,9 +12,10 @@
   1 kHz, MuJoCo at the shipped 1 ms), after a warm-up run (numba compiled or loaded).
 - ``metro_vehicle_rtf``: the full metro vehicle (17 modes + 12 FRMs, two bogies, four free
   wheelsets on the S1002/UIC60 wheel-rail contact of railflex.track, ``metro-curve``'s seed
-  curve with ERRI B176 high irregularities faded in, 12 stacks, ZRmB with LQ observer, 0.5 ms)
-  (:func:`metro_contact_rtf`; metro-curve's flexible track, :mod:`railflex.track.contact`);
-  ``details["metro_vehicle_1ms"]``: the same at 1 ms (Y/Q within 0.76 %, Wk 1.03 % of the
+  curve with ERRI B176 high irregularities faded in, 12 stacks, ZRmB with LQ observer, at
+  metro-curve's step, 1 ms since its flexible track, 0.5 ms before)
+  (:func:`metro_contact_rtf`; :mod:`railflex.track.contact`, "Flexible track");
+  ``details["metro_vehicle_1ms"]``: the same at 1 ms, now the same run (Y/Q within 0.76 %, Wk 1.03 % of the
   0.125 ms metrics over four track seeds, tests/test_track_substep.py). Measured on rigid
   rails (the sub-stepped contact at 1 ms): 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x
   (29-38 us per 0.5 ms step); the flexible track's rails cost a 0.5 ms step 6 us more (native,
@@ -396,8 +397,9 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
 def native_step_bench(duration: float = 2.0, *, contact: bool = True) -> dict:
     """The native step (:mod:`railflex.mjcf.native`) against the reference loop, side by side:
     the controlled beam vehicle and (``contact``) the controlled metro vehicle on the wheel-rail
-    contact, at metro-curve's 0.5 ms and at 1 ms (``metro_contact_1ms``), both on its flexible
-    track (:func:`_native_vs_reference`)."""
+    contact, at metro-curve's step (1 ms, its flexible track) and at 1 ms (``metro_contact_1ms``:
+    since the step went to 1 ms the same set-up, kept for the earlier records)
+    (:func:`_native_vs_reference`)."""
     out = {"beam_vehicle": _native_vs_reference(*_beam_setup(duration), duration)}
     if contact:
         out["metro_contact"] = _native_vs_reference(*_contact_setup(), min(duration, 1.0))
