@@ -101,7 +101,7 @@ def test_metro_curve_at_1ms_within_1_percent_of_the_fine_step():
     # at 200 m), ERRI B176 high: 2 m sliding-mean Y/Q of the leading wheelsets' wheels and the
     # ISO 2631 Wk weighted RMS at the nine floor points at 1 ms against 0.125 ms (the issue's
     # tolerance: 1 %). On the flexible track (the scenario's default; explicit contact) over 14
-    # s, uncontrolled and observer, track seeds 1-4: Y/Q within 0.76 %, Wk within 1.05 %
+    # s, uncontrolled and observer, track seeds 1-4: Y/Q within 0.76 %, Wk within 1.03 %
     # (0.5 ms: 0.33 %, 0.50 %), no wheel lift. On rigid rails the sub-stepped contact holds it
     # on this seed (Y/Q 0.03-0.70 %, Wk 0.17-0.48 %) but not on seeds 2-4 (Y/Q 4.6 %): the
     # leading wheelsets' flange oscillation, whose wheels lift for moments even at 0.125 ms
