@@ -63,3 +63,19 @@ def test_friction_sets_the_contact_and_the_nadal_limit():
     element = contact_element(cfg, build_design(cfg.control).vehicle_params)
     assert element.settings.friction == 0.2
     assert element._sett[0] == 0.2
+
+
+def test_fault2_step_leaves_the_floor_accelerations_physical():
+    # fault 2's 25 kN step (t = 8.89 s) at the shipped step against a 0.25 ms run: at 0.5 ms the
+    # step rang the car body's 420-480 Hz modes at hundreds of m/s^2 for the rest of the run
+    # (floor RMS 119-157 m/s^2 unweighted on rigid rails, a run that looked complete; on the
+    # flexible track it diverged). Measured at 1 ms: floor RMS at most 0.37 m/s^2 (0.25 ms:
+    # 0.38), Wk within 3.0 % of the 0.25 ms run (the step's broadband content)
+    over = ["duration=10", "cases=fault2", "variants=uncontrolled"]
+    shipped, _ = run_scenario("metro-curve", overrides=over, recording=False, figures=False)
+    fine, _ = run_scenario("metro-curve", overrides=over + ["timestep=0.00025"], recording=False, figures=False)
+    got = shipped.metrics["cases"]["fault2"]["variants"]["uncontrolled"]
+    ref = fine.metrics["cases"]["fault2"]["variants"]["uncontrolled"]
+    assert max(got["rms"].values()) < 1.0 and max(ref["rms"].values()) < 1.0
+    for name, value in ref["weighted_rms"].items():
+        assert got["weighted_rms"][name] == pytest.approx(value, rel=0.05), name
