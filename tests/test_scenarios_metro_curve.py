@@ -79,3 +79,12 @@ def test_fault2_step_leaves_the_floor_accelerations_physical():
     assert max(got["rms"].values()) < 1.0 and max(ref["rms"].values()) < 1.0
     for name, value in ref["weighted_rms"].items():
         assert got["weighted_rms"][name] == pytest.approx(value, rel=0.05), name
+
+
+def test_track_option_names_the_bad_value():
+    from railflex.errors import ConfigError
+    from railflex.scenarios.runner import resolve_config
+
+    with pytest.raises(ConfigError, match="track: expected one of"):
+        resolve_config("metro-curve", overrides=["track=elastic"])
+    assert resolve_config("metro-curve", overrides=["track=rigid"]).track == "rigid"

@@ -140,7 +140,7 @@ did not (5.5 %, 11 %).
 
 Cost: the sub-steps are full contact evaluations (4-5 per wheelset at 1 ms; the kernel ~54 us
 per call for the four wheelsets against ~14 us explicit). The controlled metro vehicle on
-the contact (``railflex bench``, ``details["metro_vehicle_1ms"]``, two runs on a shared
+the contact (``railflex bench``, then ``details["metro_vehicle_1ms"]``, two runs on a shared
 2-core machine): 19.1-19.2x real time at 1 ms sub-stepped (52 us per step) against
 13.0-17.5x at the explicit 0.5 ms (29-38 us per step).
 
@@ -205,7 +205,7 @@ import numpy as np
 
 from railflex.errors import InputError
 from railflex.track.contact_geometry import ContactTable
-from railflex.track.contact_kernel import _contact_kernel, _fastsim
+from railflex.track.contact_kernel import SETT_RAIL_MOVING, _contact_kernel, _fastsim
 from railflex.track.strip_contact import creep_coefficients, strip_data
 
 __all__ = ["WHEEL_OUTPUTS", "ContactOptions", "TrackArrays", "track_arrays", "wheelset_contact",
@@ -299,13 +299,15 @@ class ContactOptions:
         """The kernel's settings; ``timestep`` (s) and ``gravity`` (m/s^2) for the sub-stepped
         normal force (timestep 0: explicit whatever ``normal`` says)."""
         theta = self.substep_omega_h if self.normal == "substep" else 0.0
-        return np.array([self.friction, self.v_min_m_s, self.normal_damping, self.polach_ka,
+        v = np.array([self.friction, self.v_min_m_s, self.normal_damping, self.polach_ka,
                          self.polach_ks, {"none": 0.0, "polach": 1.0, "fastsim": 2.0}[self.saturation],
                          self.max_penetration_m, 1.0 if self.lead else 0.0,
                          {"hertz": 0.0, "strip": 1.0, "strip-uncorrected": 2.0}[self.method], theta, float(timestep),
                          float(gravity[0]), float(gravity[1]), float(gravity[2]),
                          1.0 if self.track == "flexible" else 0.0, self.rail_lateral_stiffness,
                          self.rail_lateral_damping, self.rail_vertical_stiffness, self.rail_vertical_damping, 1.0])
+        assert v.size == SETT_RAIL_MOVING + 1  # the kernel's index of the last entry (rails moving in time)
+        return v
 
 
 @dataclass(frozen=True)

@@ -22,11 +22,14 @@ from railflex.track.contact_geometry import FIELDS
 _NF = len(FIELDS)
 _HID_RAIL = 13  # hidden columns of the flexible track's rail state (after the sub-stepping's 13)
 HIDDEN_COLUMNS = _HID_RAIL + 14
+"""Columns of the contact's per-wheelset state (``hidden`` of :func:`_contact_kernel`)."""
+SETT_RAIL_MOVING = 19
+"""Index in the kernel's settings (:meth:`railflex.track.contact.ContactOptions.vector`) of the
+flexible track's switch between rails moving in time (1) and deflected quasi-statically (0)."""
 FLAG_RAIL = 16
 """Flag bit: the flexible track's rail balance did not converge within the step's Newton steps."""
 N_FLAGS = 5
 """The flag bits of the wheel outputs' ``flags`` column: 1, 2, 4, 8, :data:`FLAG_RAIL`."""
-"""Columns of the contact's per-wheelset state (``hidden`` of :func:`_contact_kernel`)."""
 # field indices (railflex.track.contact_geometry.FIELDS)
 _G0, _YR, _ZR, _YW, _GAM, _RAD, _A1, _B1, _CH, _C11, _C22, _C23, _VALID, _KA, _KB = range(15)
 assert FIELDS[_VALID] == "VALID" and FIELDS[_KB] == "KB" and _NF == 15
@@ -198,8 +201,8 @@ def _fastsim(a, b, xi_x, xi_y, spin, nforce, mu, gmod, c11, c22, c23, nx, ny):
 def _scratch_layout(tab, strips, nocol):
     """The one layout of the contact kernel's scratch block: fe, fo, u, v, dx (6 each), pos (3),
     rot, rd (9 each) from 0 to 51, then the starts of ofirst (2 nocol), work (21), vals (the
-    table's fields), sbuf (the strip data, at least 1), sres (6), rail (8: a stateless flexible
-    track's rail displacements), and the block's end."""
+    table's fields), sbuf (the strip data, at least 1), sres (6), rail (12: a stateless flexible
+    track's rail state, the layout of ``hidden[:, 15:27]``), and the block's end."""
     o_first = 51
     o_work = o_first + 2 * nocol
     o_vals = o_work + 21
@@ -259,7 +262,7 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     nocol = out.shape[1]
     o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, end = _scratch_layout(tab, strips, nocol)
     flex = sett.shape[0] >= 20 and sett[14] > 0.5
-    dyn = (flex and sett[19] > 0.5 and sett[10] > 0.0 and hidden.shape[0] >= nw
+    dyn = (flex and sett[SETT_RAIL_MOVING] > 0.5 and sett[10] > 0.0 and hidden.shape[0] >= nw
            and hidden.shape[1] >= HIDDEN_COLUMNS)
     scratch[:end] = 0.0
     fe = scratch[0:6]
@@ -433,7 +436,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     ``work`` (21: seven 3-vectors), ``vals``, ``sbuf``, ``sres``: scratch (see :func:`_contact_kernel`);
     ``newton``: iterations of the arc-length projection from ``s_state[iw]``. Returns the
     largest patch normal frequency squared (1/s^2) if ``wm`` (mass, inertia, inverse
-    inertia) is given, else 0. ``rail`` (8), ``rmode``: the flexible track's rail state
+    inertia) is given, else 0. ``rail`` (12), ``rmode``: the flexible track's rail state
     (:func:`_contact_kernel_into`): rmode 0 rigid rails; 1 the rails' displacements (left y, z,
     right y, z) at the last step in rail[0:4] and at the step before in rail[8:12], this step's
     written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8]."""
@@ -745,11 +748,8 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
             if phase == 0:
                 # the residual g at the base point; a Newton step that raised it is halved
                 # (backtracking: the table's kinks can make the iteration cycle)
-                gy = -fqy - ky * qy
-                gz = -fqz - kz * qz
-                if rmode == 1:
-                    gy -= cyd * (1.5 * qy - 2.0 * qy0 + 0.5 * qy1) / hrail
-                    gz -= czd * (1.5 * qz - 2.0 * qz0 + 0.5 * qz1) / hrail
+                gy = -fqy - ky * qy - cyd * vqy  # (vq: the BDF2 velocity at q, 0 unless rmode 1)
+                gz = -fqz - kz * qz - czd * vqz
                 gnorm = abs(gy) + abs(gz)
                 if niter > 0 and gnorm > gprev and nback < _RAIL_BACK:
                     dqy *= 0.5

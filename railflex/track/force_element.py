@@ -25,7 +25,14 @@ import numpy as np
 from railflex.compiled import CompiledKernel, pack_arrays
 from railflex.errors import ModelError
 from railflex.track.contact import WHEEL_OUTPUTS, ContactOptions, table_parameters, track_arrays
-from railflex.track.contact_kernel import HIDDEN_COLUMNS, N_FLAGS, _contact_cfunc, _contact_kernel, scratch_size
+from railflex.track.contact_kernel import (
+    HIDDEN_COLUMNS,
+    N_FLAGS,
+    SETT_RAIL_MOVING,
+    _contact_cfunc,
+    _contact_kernel,
+    scratch_size,
+)
 from railflex.track.strip_contact import creep_coefficients, strip_data
 from railflex.track.contact_geometry import ContactTable, build_contact_table
 
@@ -326,14 +333,14 @@ class WheelRailContact:
         step on the sub-stepped pose: for the continuous-time evaluations
         (:func:`railflex.mjcf.equilibrium.accelerations`: linearisation, static equilibrium).
         The sub-stepping's velocity state is left alone."""
-        theta, moving = self._sett[9], self._sett[19]
+        theta, moving = self._sett[9], self._sett[SETT_RAIL_MOVING]
         self._sett[9] = 0.0
-        self._sett[19] = 0.0  # flexible track: rails deflected quasi-statically
+        self._sett[SETT_RAIL_MOVING] = 0.0  # flexible track: rails deflected quasi-statically
         try:
             yield self
         finally:
             self._sett[9] = theta
-            self._sett[19] = moving
+            self._sett[SETT_RAIL_MOVING] = moving
 
     def static_state(self, wheel_load_n: float) -> tuple[float, float]:
         """Height of the axle above the rail-top plane (m) and rolling radius (m) of a

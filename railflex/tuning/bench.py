@@ -15,8 +15,9 @@
   curve with ERRI B176 high irregularities faded in, 12 stacks, ZRmB with LQ observer, at
   metro-curve's step, 1 ms since its flexible track, 0.5 ms before)
   (:func:`metro_contact_rtf`; :mod:`railflex.track.contact`, "Flexible track");
-  ``details["metro_vehicle_1ms"]``: the same at 1 ms, now the same run (Y/Q within 0.76 %, Wk 1.03 % of the
-  0.125 ms metrics over four track seeds, tests/test_track_substep.py). Measured on rigid
+  ``details["metro_vehicle_rigid"]``: the former set-up, rigid rails at 0.5 ms, side by side
+  (the shipped one is within Y/Q 0.76 %, Wk 1.03 % of the 0.125 ms metrics over four track
+  seeds, tests/test_track_substep.py). Measured on rigid
   rails (the sub-stepped contact at 1 ms): 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x
   (29-38 us per 0.5 ms step); the flexible track's rails cost a 0.5 ms step 6 us more (native,
   side by side: 19.3x against 25.6x), at 1 ms about what the sub-steps cost (25.6x, 25.2x).
@@ -45,7 +46,7 @@ factorisation of the 39/71-DOF trees with the modal DOFs, passive forces) and th
 cannot grow: on rigid rails the contact vehicle needs <= 0.5 ms with the explicit contact (at
 1 ms it mistunes the wheelsets' contact mode, :mod:`railflex.track.contact`; the sub-stepped
 contact runs 1 ms), on the flexible track 0.5 ms keeps the metrics within 0.5 % and 1 ms
-within about 1 % (``details["metro_vehicle_1ms"]``), so ``mj_step`` alone takes 18-30 ms per
+within about 1 % (``details["metro_vehicle"]``), so ``mj_step`` alone takes 18-30 ms per
 simulated second there. The controllers run inside the compiled loop (before: called from
 Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is our kernel.
 - ``native_step_rtf``: the controlled beam vehicle with every railflex force inside MuJoCo's
@@ -69,7 +70,7 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   perf had NRT_incref/decref at 17 % of a metro step), three runs the same day: beam
   83-107x native (9.4-12 us per step: MuJoCo 4.1-5.6, forces 4.1-5.3) vs 73-83x reference;
   metro on the contact at 0.5 ms 24-32x native (15.6-19.6 us: MuJoCo 7.3-8.3, forces
-  7.8-11.1) vs 20-25x reference; at 1 ms sub-stepped (``metro_contact_1ms``) 22-24x (forces
+  7.8-11.1) vs 20-25x reference; at 1 ms sub-stepped (then ``metro_contact_1ms``) 22-24x (forces
   32-34 us: 18 contact evaluations per step); ``metro_vehicle_kinematic`` 45-60x (both engines).
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
@@ -222,9 +223,9 @@ def metro_contact_rtf(duration: float = 2.0, overrides=()) -> dict:
             **step_profile(vehicle)}
 
 
-METRO_1MS = ("timestep=0.001", "output_rate_hz=500")
-"""metro-curve at 1 ms (its flexible track: the explicit contact with the rails' balance per step,
-railflex.track.contact, "Flexible track")."""
+METRO_RIGID = ("track=rigid", "timestep=0.0005", "output_rate_hz=1000")
+"""metro-curve's set-up before its flexible track (rigid rails, explicit contact at 0.5 ms): the
+side-by-side reference for the shipped one (flexible track at 1 ms, railflex.track.contact)."""
 
 
 class _ZeroController:
@@ -397,13 +398,12 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
 def native_step_bench(duration: float = 2.0, *, contact: bool = True) -> dict:
     """The native step (:mod:`railflex.mjcf.native`) against the reference loop, side by side:
     the controlled beam vehicle and (``contact``) the controlled metro vehicle on the wheel-rail
-    contact, at metro-curve's step (1 ms, its flexible track) and at 1 ms (``metro_contact_1ms``:
-    since the step went to 1 ms the same set-up, kept for the earlier records)
-    (:func:`_native_vs_reference`)."""
+    contact, at metro-curve's step (1 ms, its flexible track) and on its former set-up
+    (``metro_contact_rigid``: rigid rails at 0.5 ms, :data:`METRO_RIGID`) (:func:`_native_vs_reference`)."""
     out = {"beam_vehicle": _native_vs_reference(*_beam_setup(duration), duration)}
     if contact:
         out["metro_contact"] = _native_vs_reference(*_contact_setup(), min(duration, 1.0))
-        out["metro_contact_1ms"] = _native_vs_reference(*_contact_setup(METRO_1MS), min(duration, 1.0))
+        out["metro_contact_rigid"] = _native_vs_reference(*_contact_setup(METRO_RIGID), min(duration, 1.0))
     return out
 
 
@@ -603,8 +603,8 @@ def _simulation_benches(details: dict, quick: bool, say) -> None:
     except Exception as exc:  # the contact set-up belongs to other parts: fall back, say why
         details["metro_vehicle"] = dict(details["metro_vehicle_kinematic"],
                                         note=f"contact run failed ({type(exc).__name__}: {exc}); kinematic figure")
-    say("metro vehicle on the wheel-rail contact at 1 ms ...")
-    details["metro_vehicle_1ms"] = metro_contact_rtf(1.0 if quick else 3.0, METRO_1MS)
+    say("metro vehicle on rigid rails at 0.5 ms (the former set-up) ...")
+    details["metro_vehicle_rigid"] = metro_contact_rtf(1.0 if quick else 3.0, METRO_RIGID)
     say("native step (forces inside mj_step) vs the reference loop ...")
     details["native_step"] = native_step_bench(1.0 if quick else 3.0)
     say("batched rollouts on 1 and 2 threads ...")
