@@ -5,9 +5,9 @@ R = 250 m with 0.15 m cant, 50 m transition, 150 m straight; v = 22.22 m/s (abou
 unbalanced lateral acceleration); synthetic ERRI B176 "high" irregularities (vertical,
 alignment, cross-level; wavelengths 1-150 m as in metro-straight: with the synthesis default of
 3-150 m nothing above 7.4 Hz reached the car body, uncontrolled mid_centre 0.067 m/s^2 and no
-control gain; on the flexible track at 0.5 ms, 14 s, seed 1: mid_centre 0.1475 -> 0.0791
-m/s^2 under ZRmB, Y/Q of wheelset 1 right 0.524 in both -- on rigid rails 0.146 -> 0.079 and
-0.592, raised by the flange oscillation, see below), faded in over 20 m just ahead of the leading wheelset (the vehicle
+control gain; shipped (flexible track, 1 ms, 14 s, seed 1): mid_centre 0.1482 -> 0.0792
+m/s^2 under ZRmB, Y/Q of wheelset 1 right 0.522 in both -- on rigid rails at 0.5 ms 0.146 ->
+0.079 and 0.592, raised by the flange oscillation, see below), faded in over 20 m just ahead of the leading wheelset (the vehicle
 starts on the perfect rails of its static equilibrium and is on the full irregularities from
 t = 1.6 s; without the fade the rails under the wheels step by up to 5 mm at t = 0, the impact
 rings the car body's 8.6 Hz bending well into the metrics and makes them depend on the time
