@@ -19,17 +19,19 @@ from railflex.mjcf.track_input import KinematicTrack
 
 class _Feedback:
     """Direct velocity feedback of the stack elongation rates, u = -gain (G qd) (clipped by
-    the Simulation), plus a sine on the first actuator: exercises controller and hold."""
+    the Simulation), plus a sine of ``amplitude`` V on the first actuator: exercises controller,
+    hold and clipping. The loop must stay stable: an unstable one saturating from side to side
+    at the sample rate amplifies the paths' round-off (1e-14) to the tolerance within a second."""
 
-    def __init__(self, G, gain, dt):
-        self.G, self.gain, self.dt = G, gain, dt
+    def __init__(self, G, gain, dt, amplitude=50.0):
+        self.G, self.gain, self.dt, self.amplitude = G, gain, dt, amplitude
 
     def reset(self):
         pass
 
     def __call__(self, t, sensors, modal_q, modal_qd):
         u = -self.gain * (self.G @ modal_qd)
-        u[0] += 50.0 * np.sin(2 * np.pi * 7.0 * t)
+        u[0] += self.amplitude * np.sin(2 * np.pi * 7.0 * t)
         return u
 
 
@@ -151,9 +153,9 @@ def test_metro_vehicle_controlled_run_identical(metro_pair):
     (vt, vk), params = metro_pair
     assert len(vt.actuators) >= 6
     trk = _track(params, 0.5)
-    res = [Simulation(v).run(0.5, controller=_Feedback(v.act_G, 1e5, 1e-3), track_input=trk, record_every=2)
-           for v in (vt, vk)]
-    assert np.max(np.abs(res[0].voltage)) > 10.0
+    res = [Simulation(v).run(0.5, controller=_Feedback(v.act_G, 3e4, 1e-3, 2000.0), track_input=trk,
+                             record_every=2) for v in (vt, vk)]
+    assert np.all(np.max(np.abs(res[0].voltage), axis=0) == 1000.0)  # every stack clipped at times
     _assert_same(*res)
     np.testing.assert_allclose(vk.qpos0, vt.qpos0, rtol=0, atol=1e-12)
     At, Ak = linearize(vt), linearize(vk)

@@ -66,19 +66,32 @@ def test_friction_sets_the_contact_and_the_nadal_limit():
 
 
 def test_fault2_step_leaves_the_floor_accelerations_physical():
-    # fault 2's 25 kN step (t = 8.89 s) at the shipped step against a 0.25 ms run: at 0.5 ms the
-    # step rang the car body's 420-480 Hz modes at hundreds of m/s^2 for the rest of the run
-    # (floor RMS 119-157 m/s^2 unweighted on rigid rails, a run that looked complete; on the
-    # flexible track it diverged). Measured at 1 ms: floor RMS at most 0.37 m/s^2 (0.25 ms:
-    # 0.38), Wk within 3.0 % of the 0.25 ms run (the step's broadband content)
-    over = ["duration=10", "cases=fault2", "variants=uncontrolled"]
-    shipped, _ = run_scenario("metro-curve", overrides=over, recording=False, figures=False)
-    fine, _ = run_scenario("metro-curve", overrides=over + ["timestep=0.00025"], recording=False, figures=False)
-    got = shipped.metrics["cases"]["fault2"]["variants"]["uncontrolled"]
-    ref = fine.metrics["cases"]["fault2"]["variants"]["uncontrolled"]
-    assert max(got["rms"].values()) < 1.0 and max(ref["rms"].values()) < 1.0
-    for name, value in ref["weighted_rms"].items():
-        assert got["weighted_rms"][name] == pytest.approx(value, rel=0.05), name
+    """Fault 2's 25 kN step (here at t = 3 s) at the shipped step, every step recorded: the car
+    body's response to it dies out (largest floor acceleration 0.3-0.4 s after the step at
+    most 5 m/s^2, measured 1.9, the level before the step 2.1) and the faulted stacks hold their
+    voltage (no stroke-limit chatter).
+
+    At 0.5 ms (the step shipped before) and at 0.25 ms the same step sets off a limit cycle:
+    the car body's 420-430 Hz modes overshoot the stacks' free stroke, the stroke limit cuts the
+    faulted voltages to 0 V and back every controller period, and the floor rings at 500-1200
+    m/s^2 for the rest of the run (the output rate's decimation hid most of it). At 1 ms those
+    modes carry the build's stiff-mode damping and the cycle does not start."""
+    from railflex.scenarios import metro_common, metro_curve
+    from railflex.scenarios.runner import resolve_config
+
+    cfg = resolve_config("metro-curve", overrides=("fault2_time_s=3.0",))
+    design = metro_common.build_design(cfg.control)
+    vehicle, sim, _ = metro_curve.rolling_simulation(cfg, design)
+    ctl = metro_curve.make_controller(cfg, design, "uncontrolled", "fault2", vehicle)
+    res = sim.run(3.4, controller=ctl, record_every=1)
+    acc = np.abs(res.floor_acc).max(axis=tuple(range(1, res.floor_acc.ndim)))
+    before = acc[(res.time > 2.9) & (res.time < 3.0)].max()
+    late = acc[res.time >= 3.3].max()
+    assert acc[(res.time >= 3.0) & (res.time < 3.05)].max() > 10.0  # the step does shake the car body
+    assert late < 5.0 and late < 2.0 * before, (late, before)
+    held = res.voltage[res.time >= 3.1]
+    np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))
+    assert np.abs(held[0]).min() > 900.0
 
 
 def test_track_option_names_the_bad_value():

@@ -30,7 +30,7 @@ from numba.extending import intrinsic
 import railflex.numba_cache  # noqa: F401  (numba's disk cache: fresh after any railflex kernel change)
 from railflex.compiled import address_f64, bare, call_controller, call_kernel
 
-__all__ = ["TABLE_FIELDS", "compute_forces", "piezo_forces", "run_loop", "mj_step_address", "mj_function_address", "make_work",
+__all__ = ["TABLE_FIELDS", "compute_forces", "piezo_forces", "held_mean", "run_loop", "mj_step_address", "mj_function_address", "make_work",
            "floor_kinematics", "record_state", "record_outputs", "native_loop"]
 
 TABLE_FIELDS = (
@@ -418,6 +418,25 @@ def compute_forces(tab, qpos, qvel, aux, presc, pforce, qfrc, aux_rate, out, wor
         qfrc[m_dadr[k]] -= c_ex[k] * qvel[m_dadr[k]]
 
 
+
+@numba.njit(cache=True, inline="always")
+def held_mean(ctrl_before, ctrl, out):
+    """``out = (ctrl_before + ctrl) / 2``: the voltages a step integrates when ``ctrl`` is held
+    from the step's start time t_n on and ``ctrl_before`` was held up to it (zero-order hold).
+
+    MuJoCo's semi-implicit Euler, v_{n+1} = v_n + h a(q_n, v_n, f_n), q_{n+1} = q_n + h v_{n+1},
+    keeps its velocities at the half steps: the force of step n stands for the impulse over
+    [t_n - h/2, t_n + h/2]. A held input that switches at t_n has there the mean of the values
+    before and after; the new value alone would apply every change h/2 early, a loop delay
+    short by half a step that depends on the step (at 1 ms metro-straight's observer Wk came
+    out 3.2 % off a 0.125 ms run, 0.35 % with the mean). With the mean a free mass under a held
+    force is integrated exactly (tests/test_mjcf_held_input.py). Where the voltages did not
+    change, ``out`` equals ``ctrl`` bit for bit. Inputs that are point values of a continuous
+    signal at t_n (``Simulation.run(actuator_forces=...)``) are not held: the run passes them
+    with ``ctrl_before = ctrl``."""
+    for j in range(ctrl.shape[0]):
+        out[j] = 0.5 * (ctrl_before[j] + ctrl[j])
+
 @numba.njit(cache=True, fastmath=True)
 def piezo_forces(qpos, m_qadr, m_dadr, ctrl, act_G, act_fv, act_k, qfrc):
     """Add the piezo actuators' generalised modal forces to ``qfrc`` (nv,): per actuator the
@@ -549,7 +568,7 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
          r_t, r_qpos, r_qvel, r_fpos, r_fvel, r_facc, r_el, r_volt, r_aforce, r_stroke, r_sens,
          ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls,
          kin_addr, ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext, piezo_on,
-         ctl_addr, ctl_every, ctl_k0, ctl_t0, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax):
+         ctl_addr, ctl_every, ctl_k0, ctl_t0, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax, ctrl_before):
     """The compiled run loop: ``run_loop(mj_step_address(), m._address, d._address, n, dt,
     qpos, qvel, qacc, qfrc_applied, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate,
     rec_every, rec_i0, s0, t0, ctrl, ...)`` runs ``n`` steps; before each step it writes the
@@ -570,8 +589,11 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     forms ``y = sen_C q``, ``q``, ``qd`` (modal), calls it at ``t = ctl_t0 + (ctl_k0 + s0 + s) dt``
     (``ctl_t0 = 0``, ``ctl_k0`` = the run's first step index: exactly ``k dt``, as the native
     engine) and
-    writes ``clip(u, vmin, vmax)`` to ``ctrl`` (held until the next call). Runs without the
-    GIL: independent simulations can run in parallel threads."""
+    writes ``clip(u, vmin, vmax)`` to ``ctrl`` (held until the next call). ``ctrl_before``
+    (n_act,): the voltages held during the step before the first one (updated in place: after
+    the loop, those of its last step); every step integrates :func:`held_mean` of the voltages
+    held before and from its start (in MuJoCo's ``ctrl`` for the step, for tendon motors). Runs
+    without the GIL: independent simulations can run in parallel threads."""
     # views without reference counts for the calls in the loop (railflex.compiled.bare)
     qpos, qvel, qacc, qfrc, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate = bare(
         (qpos, qvel, qacc, qfrc, aux, presc_seq, pf_seq)) + (bare(tab), bare(work)) + bare((el_out, aux_rate))
@@ -582,6 +604,8 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext = bare(
         (ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext))
     ctl_addr, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax = bare((ctl_addr, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax))
+    ctrl_before = bare(ctrl_before)
+    ctrl_step = np.empty(ctrl.shape[0])  # the voltages the step integrates (held_mean)
     m_qadr = tab[5]
     m_dadr = tab[6]
     nm = m_qadr.shape[0]
@@ -613,8 +637,11 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
                     v = vmax[j]
                 ctrl[j] = v
         compute_forces(tab, qpos, qvel, aux, presc_seq[s], pf_seq[s], qfrc, aux_rate, el_out, work, dt)
+        held_mean(ctrl_before, ctrl, ctrl_step)
         if piezo_on:
-            piezo_forces(qpos, m_qadr, m_dadr, ctrl, act_G, act_fv, act_k, qfrc)
+            piezo_forces(qpos, m_qadr, m_dadr, ctrl_step, act_G, act_fv, act_k, qfrc)
+        else:  # tendon motors: MuJoCo's ctrl takes the step's voltages, the held ones come back after it
+            _swap(ctrl, ctrl_step)
         if ext_fn.shape[0] > 0:
             if kin_addr != 0:
                 _call_void_pp(kin_addr, mp, dp)
@@ -626,6 +653,10 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
         if record:
             record_state(ri, t0 + s * dt, qpos, qvel, r_t, r_qpos, r_qvel)
         _call_void_pp(step_addr, mp, dp)
+        if not piezo_on:
+            _swap(ctrl, ctrl_step)
+        for j in range(ctrl.shape[0]):
+            ctrl_before[j] = ctrl[j]
         # series spring-dampers: their end-of-step force is the next state
         for e in range(aux.shape[0]):
             aux[e] = aux_rate[e]
@@ -636,6 +667,12 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
                            fk_S, fk_T, fk_q)
             ri += 1
     return ri
+
+
+@numba.njit(cache=True, inline="always")
+def _swap(a, b):
+    for j in range(a.shape[0]):
+        a[j], b[j] = b[j], a[j]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -121,9 +121,10 @@ MAGIC = 7.0e300 + 12345.0e285  # first value of the numeric: marks a railflex na
 (_NQ, _NV, _NBODY, _NSE, _NACT, _NS, _NM, _NB, _NPT, _NOUT, _NSTEPS, _NPRESC, _NPF, _CTL_FN, _CTL_CTX,
  _CTL_EVERY, _PIEZO, _NEXT, _OFF_TIME, _OFF_QPOS, _OFF_QVEL, _OFF_XPOS, _OFF_XMAT, _OFF_QFRC, _OFF_USER,
  _CTL_MAXCALLS, _U_AUX, _U_RATE, _U_CTRL, _U_QFRC, _U_OUT, _U_WORK, _U_CY, _U_CQ, _U_CQD, _U_CU,
- _N_IPAR) = range(37)
-# header of userdata: have_pending, t_pending, last controller step, controller calls, flags
-_H_PENDING, _H_TIME, _H_CTL_STEP, _H_CTL_CALLS, _H_FLAGS = range(5)
+ _U_CB, _N_IPAR) = range(38)
+# header of userdata: have_pending, t_pending, last controller step, controller calls, flags,
+# voltages set by reset_data (kept by the first evaluation: the user may write them before it)
+_H_PENDING, _H_TIME, _H_CTL_STEP, _H_CTL_CALLS, _H_FLAGS, _H_VOLT_SET = range(6)
 _HEADER = 8
 FLAG_BEYOND_TABLE = 1  #: the run went past the tabulated track input (last row held)
 FLAG_CONTROLLER_EXHAUSTED = 2  #: more controller calls than prepared (voltages held)
@@ -143,13 +144,15 @@ class UserdataLayout:
     ctl_q: int
     ctl_qd: int
     ctl_u: int
+    ctl_held: int
     size: int
 
 
 def _layout(nv: int, n_series: int, n_act: int, n_out: int, nb: int, npt: int, n_s: int, nm: int) -> UserdataLayout:
     sizes = [("aux", n_series), ("rate", n_series), ("ctrl", n_act), ("qfrc", nv), ("out", n_out),
              ("work", sum(a.size for a in kernel.make_work(nb, npt))),  # carved in _callback_core
-             ("ctl_y", n_s), ("ctl_q", nm), ("ctl_qd", nm), ("ctl_u", n_act)]
+             ("ctl_y", n_s), ("ctl_q", nm), ("ctl_qd", nm), ("ctl_u", n_act),
+             ("ctl_held", 3 * n_act)]  # held before the step, in the last evaluation, the step's (held_mean)
     off, pos = {}, _HEADER
     for name, n in sizes:
         off[name] = pos
@@ -178,6 +181,7 @@ class NativeModel:
     controller: object = None
     track_input: object = None
     point_forces: object = None
+    initial_voltages: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     keep: tuple = field(default=(), repr=False)
 
     def new_data(self) -> mujoco.MjData:
@@ -205,6 +209,9 @@ class NativeModel:
         for el in self.force_elements:
             if hasattr(el, "reset"):
                 el.reset(data)
+        lay, n_act = self.layout, self.initial_voltages.shape[0]
+        data.userdata[lay.ctrl:lay.ctrl + n_act] = self.initial_voltages  # voltages(data) may change them now
+        data.userdata[_H_VOLT_SET] = 1.0
 
     def series_state(self, data) -> np.ndarray:
         """(n_series,) current series spring-damper forces (committed at the last step start)."""
@@ -337,8 +344,9 @@ def native_model(vehicle, *, duration: float, force_elements: Sequence = (), tra
     ipar[_NEXT] = len(kernels)
     ipar[[_OFF_TIME, _OFF_QPOS, _OFF_QVEL, _OFF_XPOS, _OFF_XMAT, _OFF_QFRC, _OFF_USER]] = ((off.data_time,)
                                                                                        + off.data_ptr)
-    ipar[[_U_AUX, _U_RATE, _U_CTRL, _U_QFRC, _U_OUT, _U_WORK, _U_CY, _U_CQ, _U_CQD, _U_CU]] = (
-        lay.aux, lay.rate, lay.ctrl, lay.qfrc, lay.out, lay.work, lay.ctl_y, lay.ctl_q, lay.ctl_qd, lay.ctl_u)
+    ipar[[_U_AUX, _U_RATE, _U_CTRL, _U_QFRC, _U_OUT, _U_WORK, _U_CY, _U_CQ, _U_CQD, _U_CU, _U_CB]] = (
+        lay.aux, lay.rate, lay.ctrl, lay.qfrc, lay.out, lay.work, lay.ctl_y, lay.ctl_q, lay.ctl_qd, lay.ctl_u,
+        lay.ctl_held)
     fpar = np.array([dt])
     voltages0 = np.zeros(n_act) if actuator_voltages is None else np.asarray(actuator_voltages, float).reshape(n_act)
     arrays = [np.ascontiguousarray(t) for t in v.tables] + [
@@ -354,7 +362,7 @@ def native_model(vehicle, *, duration: float, force_elements: Sequence = (), tra
         raise ModelError("native model: the context address does not fit a double exactly")
     return NativeModel(model=model, vehicle=v, dt=dt, n_steps=n_steps, layout=lay, context=ctx,
                        force_elements=tuple(force_elements), controller=controller, track_input=track_input,
-                       point_forces=point_forces, keep=(arrays, tuple(kernels), cctl))
+                       point_forces=point_forces, initial_voltages=voltages0, keep=(arrays, tuple(kernels), cctl))
 
 
 def native_simulation(sim, duration: float, *, track_input=None, point_forces: Callable | None = None,
@@ -380,15 +388,24 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
     ctrl = user[ipar[_U_CTRL]:ipar[_U_CTRL] + n_act]
     qfrc = user[ipar[_U_QFRC]:ipar[_U_QFRC] + nv]
     out = user[ipar[_U_OUT]:ipar[_U_OUT] + ipar[_NOUT]]
+    cb = ipar[_U_CB]
+    c_before = user[cb:cb + n_act]  # voltages held during the previous step
+    c_last = user[cb + n_act:cb + 2 * n_act]  # those of the last evaluation (the user may write ctrl since)
+    c_step = user[cb + 2 * n_act:cb + 3 * n_act]  # the ones this step integrates
     # series elements: commit the end-of-step states of the previous step, or start afresh
     if user[_H_PENDING] != 0.0 and t > user[_H_TIME]:
         for e in range(nse):
             aux[e] = rate[e]
+        for j in range(n_act):
+            c_before[j] = c_last[j]
     elif user[_H_PENDING] == 0.0 or t < user[_H_TIME]:
         for e in range(nse):
             aux[e] = aux0[e]
         for j in range(n_act):
-            ctrl[j] = volt0[j]
+            if user[_H_VOLT_SET] == 0.0:  # a host reset the data (userdata zeroed): the initial voltages
+                ctrl[j] = volt0[j]
+            c_before[j] = volt0[j]
+        user[_H_VOLT_SET] = 0.0
         user[_H_CTL_STEP] = -1.0
         user[_H_CTL_CALLS] = 0.0
         user[_H_FLAGS] = 0.0
@@ -428,7 +445,10 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
         user[_H_CTL_STEP] = float(k)
     kernel.compute_forces(tab, qpos, qvel, aux, presc[row], pf[row], qfrc, rate, out, work, dt)
     if ipar[_PIEZO] != 0:
-        kernel.piezo_forces(qpos, m_qadr, m_dadr, ctrl, act_G, act_fv, act_k, qfrc)
+        kernel.held_mean(c_before, ctrl, c_step)
+        kernel.piezo_forces(qpos, m_qadr, m_dadr, c_step, act_G, act_fv, act_k, qfrc)
+    for j in range(n_act):
+        c_last[j] = ctrl[j]
     qfrc_a = user_a + 8 * ipar[_U_QFRC]
     for j in range(ipar[_NEXT]):
         call_kernel(ext_fn[j], t, qpos_a, qvel_a, xpos_a, xmat_a, qfrc_a, ipar[_NQ], nv, ipar[_NBODY], ext_ctx[j])

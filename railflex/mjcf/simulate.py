@@ -268,6 +268,7 @@ class Simulation:
         self.aux = v.aux0.copy()
         # actuator voltages (V): MuJoCo's ctrl for tendon motors, else the kernel's own array
         self._ctrl = np.zeros(len(v.actuators)) if v.piezo_kernel else self.data.ctrl
+        self._ctrl_before = np.zeros(len(v.actuators))  # held during the last step (kernel.held_mean)
         mujoco.mj_forward(self.model, self.data)
         for el in self.force_elements:  # element states that follow the pose (e.g. contact arc length)
             if hasattr(el, "reset"):
@@ -406,6 +407,7 @@ class Simulation:
                         if actuator_forces is not None:
                             f = np.asarray(actuator_forces(t0), float).reshape(n_act)
                             ctrl[:] = f / v.act_fv
+                            self._ctrl_before[:] = ctrl  # a point value of the signal at t0, not held
                         else:
                             y = v.sen_C @ q
                             u = np.asarray(controller(t0, y, q, mode_v[v.mode_dadr]), float).reshape(n_act)
@@ -421,7 +423,7 @@ class Simulation:
                                     d.ten_length, d.ten_velocity, v.nl_id, v.nl_k, v.nl_d, nl_Ls,
                                     kin_addr, ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext,
                                     piezo_on, ctl_addr, n_per, k_base, t_base, ctl_y, ctl_q, ctl_qd, ctl_u, vmin,
-                                    vmax)
+                                    vmax, self._ctrl_before)
                             head = (step_addr, m._address, d._address)
                             state = (d.qpos, d.qvel, d.qacc, d.qfrc_applied, self.aux)
                         args = head + (n, dt) + state + (presc, pf) + fixed + (ri, s, t0) + tail
@@ -491,11 +493,17 @@ class Simulation:
         nl_Ls = m.tendon_lengthspring[v.nl_id, 0].copy() if v.nl_id.size else np.zeros(0)
         no_ext, no_rec = np.zeros(0, np.int64), np.zeros((nrec, 0))  # element outputs: ``extra``, from Python
         scratch = (np.empty((3, 3)), np.empty((8, 3)), np.empty(v.n_modes))  # kernel.record_outputs
+        held = self._ctrl.copy()
+        step_ctrl = np.empty_like(held)
         for k in range(n):
             t = t0 + k * dt
             kernel.compute_forces(v.tables, d.qpos, d.qvel, self.aux, presc[k], pf[k], qfrc, aux_rate, el_out, v.work, dt)
+            kernel.held_mean(self._ctrl_before, self._ctrl, step_ctrl)
+            held[:] = self._ctrl
             if v.piezo_kernel:
-                kernel.piezo_forces(d.qpos, v.mode_qadr, v.mode_dadr, self._ctrl, v.act_G, v.act_fv, v.act_k, qfrc)
+                kernel.piezo_forces(d.qpos, v.mode_qadr, v.mode_dadr, step_ctrl, v.act_G, v.act_fv, v.act_k, qfrc)
+            else:  # tendon motors: MuJoCo's ctrl takes the step's voltages, the held ones come back after it
+                self._ctrl[:] = step_ctrl
             d.qfrc_applied[:] = qfrc
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
@@ -508,6 +516,8 @@ class Simulation:
                     for name, val in el.outputs().items():
                         extra.setdefault(name, []).append(np.asarray(val, float).copy())
             mujoco.mj_step(m, d)
+            self._ctrl[:] = held
+            self._ctrl_before[:] = held
             self.aux[:] = aux_rate
             if record:  # the compiled loops' recording (kernel.record_outputs)
                 kernel.record_outputs(ri, el_out, no_ext, no_ext, d.ten_length, d.ten_velocity, v.nl_id, v.nl_k,

@@ -90,10 +90,13 @@ Wk weighted RMS at the nine floor points, uncontrolled and observer): explicit 0
 0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, 19x real
 time against 13-17.5x at the explicit 0.5 ms (controlled, ``railflex bench``; the contact's
 sub-steps are about half of a 1 ms step). The shipped step is 1 ms on the flexible track: at 0.5
-ms fault 2's 25 kN step rings the car body's highest modes (420-480 Hz, omega dt 1.3-1.5) at
-hundreds of m/s^2 for the rest of the run -- on rigid rails too (floor RMS 119-157 m/s^2
-unweighted, against 0.2-0.34 at 0.25 and 1 ms), on the flexible track past the divergence
-check -- while at 1 ms the build damps those modes numerically (:mod:`railflex.mjcf.build`).
+ms and at 0.25 ms fault 2's 25 kN step sets off a limit cycle -- the car body's 420-430 Hz
+modes overshoot the stacks' free stroke, the stroke limit (:mod:`railflex.control.runtime`)
+cuts the faulted voltages to 0 V and back every controller period, and the floor rings at
+500-1200 m/s^2 for the rest of the run (on rigid rails too; the output rate's decimation hides
+most of it: at 0.5 ms floor RMS 119-157 m/s^2 unweighted, at 0.25 ms below 1) -- while at 1 ms
+the build damps those modes numerically (:mod:`railflex.mjcf.build`) and the cycle does not
+start (tests/test_scenarios_metro_curve.py).
 On other track seeds (2-4) the Y/Q of single wheels moves by up to
 2.25 % at the explicit 0.5 ms and 4.6 % at the sub-stepped 1 ms, 0.92 % at 0.25 ms: the wheels'
 moments of lift (``wheel_lift_s``), see :mod:`railflex.track.contact`, "Sub-stepped contact"."""
@@ -122,7 +125,7 @@ class MetroCurveConfig:
     fault2_time_s: float = param(8.89, ge=0.0, unit="s", doc="step of fault 2 (seed: time of max Y/Q)")
     timestep: float = param(1e-3, gt=0.0, le=1e-3, unit="s",
                             doc="MuJoCo time step (1 ms: within about 1 % of 0.125 ms on the flexible track; "
-                                "0.5 ms rings the car body's 420-480 Hz modes after fault 2's step)")
+                                "at 0.5 and 0.25 ms fault 2's step sets off a stroke-limit limit cycle on the car body's 420 Hz modes)")
     output_rate_hz: float = param(500.0, ge=200.0, le=2000.0, unit="Hz", doc="at most 1 / (2 timestep)")
     exaggeration: float = param(100.0, gt=0.0)
     control: MetroControlConfig = param(MetroControlConfig())

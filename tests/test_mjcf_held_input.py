@@ -1,0 +1,138 @@
+"""Held (zero-order-hold) actuator voltages in MuJoCo's semi-implicit Euler step
+(railflex.mjcf.kernel.held_mean) against the exact sampled-data response of the linearised
+vehicle (matrix exponential of [A B; 0 0]).
+
+The semi-implicit Euler's velocities sit at the half steps, so the force of step n stands for
+the impulse over [t_n - h/2, t_n + h/2]; a voltage that switches at t_n must enter that step
+with the mean of its values before and after. Applying the new value alone (the loops before
+held_mean) put each change h/2 early: on this problem 2.8-14 % RMS error in the modal
+responses at 1 ms, against 0.04-0.4 % with the mean.
+"""
+
+import mujoco
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.signal import lsim
+
+from railflex.mjcf.native import native_simulation, passive_callback
+from railflex.mjcf.simulate import Simulation
+from railflex.ride import track_state_space
+from railflex.scenarios import beam_vehicle
+from railflex.scenarios.runner import resolve_config
+
+
+@pytest.fixture(scope="module")
+def beam():
+    cfg = resolve_config("beam-vehicle")
+    design = beam_vehicle.build_design(cfg, "nominal")
+    vehicle, _ = beam_vehicle.case_vehicle(cfg, design, "observer")
+    return vehicle, track_state_space(vehicle)
+
+
+class _Sequence:
+    """A 'controller' that holds the rows of U, one per period dt."""
+
+    def __init__(self, U, dt):
+        self.U, self.dt, self.k = U, dt, 0
+
+    def reset(self):
+        self.k = 0
+
+    def __call__(self, t, y, q, qd):
+        u = self.U[self.k]
+        self.k += 1
+        return u
+
+
+def _voltages(n, n_act, seed=3):
+    rng = np.random.default_rng(seed)
+    U = np.zeros((n, n_act))
+    U[:, :2] = rng.uniform(-300.0, 300.0, (n, 2))  # within the stacks' limits: no clipping
+    return U
+
+
+def _exact_zoh(ss, U, T, steps_per_hold):
+    """Tangent states at the steps of the exact response to U held over periods T."""
+    n, na = ss.A.shape[0], ss.B_ctrl.shape[1]
+    M = np.zeros((n + na, n + na))
+    M[:n, :n] = ss.A * (T / steps_per_hold)
+    M[:n, n:] = ss.B_ctrl * (T / steps_per_hold)
+    E = sla.expm(M)
+    Ad, Bd = E[:n, :n], E[:n, n:]
+    x, out = np.zeros(n), []
+    for u in U:
+        for _ in range(steps_per_hold):
+            out.append(x.copy())
+            x = Ad @ x + Bd @ u
+    return np.array(out)
+
+
+def _modal_errors(vehicle, ss, qpos, X):
+    """Relative RMS error of the car body's modal coordinates below 50 Hz (omega h <= 0.3,
+    where the explicit step's own frequency error stays small) that respond (here the modes
+    at 8.3, 22.8 and 44.5 Hz; the others are too stiff for a 1 ms step or not excited)."""
+    qs = qpos[:, vehicle.mode_qadr] - vehicle.qpos0[vehicle.mode_qadr]
+    qr = X[:, np.asarray(vehicle.mode_dadr)]
+    rms = np.sqrt(np.mean(qr ** 2, axis=0))
+    use = (np.asarray(vehicle.body.frequencies_hz) < 50.0) & (rms > 1e-3 * rms.max())
+    assert use.sum() >= 3
+    return np.sqrt(np.mean((qs[:, use] - qr[:, use]) ** 2, axis=0)) / rms[use]
+
+
+@pytest.mark.parametrize("period_steps", [1, 2])
+def test_held_voltages_follow_the_exact_sampled_response(beam, period_steps):
+    vehicle, ss = beam
+    h = float(vehicle.model.opt.timestep)
+    T = period_steps * h
+    n = 400 // period_steps
+    U = _voltages(n, len(vehicle.actuators))
+    res = Simulation(vehicle).run(n * T, controller=_Sequence(U, T), record_every=1)
+    err = _modal_errors(vehicle, ss, res.qpos, _exact_zoh(ss, U, T, period_steps))
+    # measured 0.04-0.4 % (1 ms holds); the new value alone gave 2.8-14 %
+    assert np.all(err < 6e-3), err
+
+
+def test_sampled_continuous_forces_are_not_held(beam):
+    """actuator_forces are point values of a continuous signal at t_n (no mean): a smooth
+    force follows the exact linear response (lsim on a 10x finer grid, linear interpolation)."""
+    vehicle, ss = beam
+    h = float(vehicle.model.opt.timestep)
+    n = 400
+    fv = np.asarray(vehicle.act_fv, float)
+
+    def forces(t):
+        f = np.zeros(len(vehicle.actuators))
+        f[0] = 2e3 * np.sin(2 * np.pi * 13.0 * t)
+        f[1] = 1.5e3 * np.sin(2 * np.pi * 31.0 * t + 0.4) * (1.0 - np.exp(-t / 0.02))
+        return f
+
+    res = Simulation(vehicle).run(n * h, actuator_forces=forces, record_every=1)
+    tt = np.linspace(0.0, n * h, 10 * n + 1)
+    volts = np.array([forces(t) / fv for t in tt])
+    n_x = ss.A.shape[0]
+    _, _, X = lsim((ss.A, ss.B_ctrl, np.eye(n_x), np.zeros((n_x, len(fv)))), volts, tt)
+    err = _modal_errors(vehicle, ss, res.qpos, X[:-1:10][:n])
+    assert np.all(err < 6e-3), err
+
+
+def test_native_step_holds_voltages_written_between_steps(beam):
+    """Voltages a user writes into the native model's data between steps are held from that
+    step on like a controller's (the reference loop with the same sequence, to 1e-9)."""
+    vehicle, _ = beam
+    h = float(vehicle.model.opt.timestep)
+    U = _voltages(60, len(vehicle.actuators), seed=5)
+    sim = Simulation(vehicle)
+    ref = sim.run(len(U) * 2 * h, controller=_Sequence(U, 2 * h), record_every=1)
+    nm = native_simulation(sim, len(U) * 2 * h)
+    d = nm.new_data()
+    qpos = []
+    with passive_callback():
+        for k in range(2 * len(U)):
+            if k % 2 == 0:
+                nm.voltages(d)[:] = U[k // 2]
+            qpos.append(d.qpos.copy())
+            mujoco.mj_step(nm.model, d)
+    qpos = np.array(qpos)
+    scale = np.abs(ref.qpos[:, vehicle.mode_qadr]).max()
+    np.testing.assert_allclose(qpos[:, vehicle.mode_qadr], ref.qpos[:, vehicle.mode_qadr], rtol=0, atol=1e-9 * scale)
