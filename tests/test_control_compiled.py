@@ -142,6 +142,28 @@ def test_stroke_limit(rig):
     assert beyond.mean() > 0.05 and np.any(res.voltage[beyond] == 0.0)  # the limit acts
 
 
+def test_stroke_limit_gate_of_a_faulted_command(rig):
+    """A step fault pushing the stacks beyond a small free stroke, with the output low-pass:
+    the faulted commands' stroke-limit gate (railflex.control.runtime) acts, compiled = Python."""
+    body, acts = rig["body"], rig["acts"]
+    lim = actuator_limits(acts)
+    rows = np.array([elongation_row(body, a.node_m, a.node_n) for a in acts])
+    faults = (step_fault([1, -1, 1], force=2e3, t_start=0.2, t_end=0.8),)
+
+    def make():
+        c = RuntimeController(rig["fb"], rig["obs"]["luenberger"], gains=lim["gain"], voltage_min=lim["voltage_min"],
+                              voltage_max=lim["voltage_max"], stroke_rows=rows, max_stroke=np.full(len(acts), 2e-7),
+                              mode="ZRmB", dt=1e-3, output_lowpass_hz=25.0, faults=faults)
+        return _zeroed(rig, c)
+
+    res = _assert_same(_pair(rig, make))
+    faulted = (res.time >= 0.21) & (res.time < 0.8)
+    full = 2e3 / np.asarray(lim["gain"])
+    ratio = np.abs(res.voltage[faulted]) / full
+    assert ratio.min() < 0.9 and ratio.max() > 0.99  # cut and recovered, through the gate (no 0 V steps)
+    assert np.all(ratio > 0.0)
+
+
 def test_zeroed_basis_map_with_plant_stroke_rows(rig):
     """Non-identity basis (signed permutation of the non-design modes plus a small coupling)
     and the plant's own stroke rows (the stroke argument of the inner controller)."""

@@ -262,3 +262,31 @@ def test_stroke_limit_cut_decays_through_output_lowpass():
     for k in range(1, 200):
         u_cut = ctl(0.2 + k * 1e-3, None, beyond, qd)
     assert 0.0 <= u_cut[0] < 1e-6 * u_in[0]  # and stays cut while beyond the stroke
+
+
+def test_faulted_command_stroke_limit_is_a_gate_behind_the_output_lowpass():
+    """A faulted command bypasses the output low-pass (a step fault is a step), and its stroke
+    limit scales it by a gate that follows the cut through the same low-pass: beyond the free
+    stroke the voltage falls by the low-pass factor per period, back inside it recovers the
+    same way. A cut straight to 0 V set off a relay limit cycle on the car body's 420 Hz modes
+    after metro-curve's fault 2 at 0.5 and 0.25 ms."""
+    body = _stack_body()
+    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
+    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
+    m = modal_state_space(body, acts, sens)
+    fb = place_damping(m, [0, 1])
+    ctl = runtime_controller(body, fb, mode="ZRoB", lowpass_hz=None, highpass_hz=None, output_lowpass_hz=25.0,
+                             faults=(step_fault([1, 0], force=1e3, t_start=0.0),))
+    g = elongation_row(body, 5, 15)
+    unit = g / (g @ g)
+    inside = 0.5 * acts[0].max_stroke * unit
+    beyond = 1.1 * acts[0].max_stroke * unit
+    zero = np.zeros(3)
+    full = ctl(0.0, None, inside, zero)[0]
+    assert full == pytest.approx(1e3 / ctl.gains[0], rel=1e-12) and g @ beyond > 0
+    a = np.exp(-2 * np.pi * 25.0 * 1e-3)
+    u = [ctl((1 + k) * 1e-3, None, beyond, zero)[0] for k in range(3)]
+    np.testing.assert_allclose(u, full * a ** np.arange(1, 4), rtol=1e-12)  # decays, no step to 0 V
+    back = [ctl((4 + k) * 1e-3, None, inside, zero)[0] for k in range(2)]
+    g3 = a ** 3
+    np.testing.assert_allclose(back, full * np.array([a * g3 + 1 - a, a * (a * g3 + 1 - a) + 1 - a]), rtol=1e-12)

@@ -65,21 +65,23 @@ def test_friction_sets_the_contact_and_the_nadal_limit():
     assert element._sett[0] == 0.2
 
 
-def test_fault2_step_leaves_the_floor_accelerations_physical():
+@pytest.mark.parametrize("overrides", [(), ("timestep=0.00025",)], ids=["shipped", "0.25ms"])
+def test_fault2_step_leaves_the_floor_accelerations_physical(overrides):
     """Fault 2's 25 kN step (here at t = 3 s) at the shipped step, every step recorded: the car
     body's response to it dies out (largest floor acceleration 0.3-0.4 s after the step at
     most 5 m/s^2, measured 1.9, the level before the step 2.1) and the faulted stacks hold their
-    voltage (no stroke-limit chatter).
+    voltage (no stroke-limit chatter: within 0.1 % after 0.1 s).
 
     At 0.5 ms (the step shipped before) and at 0.25 ms the same step sets off a limit cycle:
     the car body's 420-430 Hz modes overshoot the stacks' free stroke, the stroke limit cuts the
-    faulted voltages to 0 V and back every controller period, and the floor rings at 500-1200
-    m/s^2 for the rest of the run (the output rate's decimation hid most of it). At 1 ms those
-    modes carry the build's stiff-mode damping and the cycle does not start."""
+    faulted voltages to 0 V and back every controller period, and the floor rang at 500-1200
+    m/s^2 for the rest of the run (the output rate's decimation hid most of it) -- until the
+    faulted commands' stroke limit became a gate behind the output low-pass
+    (railflex.control.runtime); the test at 0.25 ms below checks that."""
     from railflex.scenarios import metro_common, metro_curve
     from railflex.scenarios.runner import resolve_config
 
-    cfg = resolve_config("metro-curve", overrides=("fault2_time_s=3.0",))
+    cfg = resolve_config("metro-curve", overrides=("fault2_time_s=3.0",) + overrides)
     design = metro_common.build_design(cfg.control)
     vehicle, sim, _ = metro_curve.rolling_simulation(cfg, design)
     ctl = metro_curve.make_controller(cfg, design, "uncontrolled", "fault2", vehicle)
@@ -89,9 +91,8 @@ def test_fault2_step_leaves_the_floor_accelerations_physical():
     late = acc[res.time >= 3.3].max()
     assert acc[(res.time >= 3.0) & (res.time < 3.05)].max() > 10.0  # the step does shake the car body
     assert late < 5.0 and late < 2.0 * before, (late, before)
-    held = res.voltage[res.time >= 3.1]
-    np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))
-    assert np.abs(held[0]).min() > 900.0
+    held = res.voltage[res.time >= 3.1]  # a stroke-limit cut recovers smoothly (the gate of the faulted commands)
+    assert np.all(np.abs(held - held[-1]) <= 1e-3 * np.abs(held[-1])) and np.abs(held[-1]).min() > 980.0
 
 
 def test_track_option_names_the_bad_value():

@@ -7,7 +7,7 @@ sensor low-pass, current-estimator observer or true modal states, state high-pas
 u = -K x, switch-on time, "scale" saturation, output low-pass, faults, voltage limits,
 stroke limit, observer time update), on the controller's own state arrays (``_x_bar``,
 ``_x_hat``, ``_y_lp``, ``_x_prev``, ``_x_hp``, ``_u_prev``, ``_u_cmd``, ``_last``,
-``_flags``, ``_stuck``, ``_stuck_set``), which it updates in place: after a compiled run
+``_flags``, ``_stuck``, ``_stuck_set``, ``_gate``), which it updates in place: after a compiled run
 the Python object holds the same state as after the same calls in Python, so a run can be
 continued either way.
 
@@ -87,9 +87,15 @@ def _scale_into_limits(u, vmin, vmax, na):
 
 
 @numba.njit(cache=True, inline="always")
+def _pushes_beyond(v, s, max_stroke):
+    """The stroke ``s`` is at or beyond ``max_stroke`` and the command ``v`` pushes further."""
+    return abs(s) >= max_stroke and ((v > 0 and s > 0) or (v < 0 and s < 0))
+
+
+@numba.njit(cache=True, inline="always")
 def _stroke_limited(v, s, max_stroke):
     """0 V when the stroke ``s`` is at or beyond ``max_stroke`` and ``v`` pushes further, else ``v``."""
-    if abs(s) >= max_stroke and ((v > 0 and s > 0) or (v < 0 and s < 0)):
+    if _pushes_beyond(v, s, max_stroke):
         return 0.0
     return v
 
@@ -97,7 +103,7 @@ def _stroke_limited(v, s, max_stroke):
 @numba.njit(cache=True)
 def runtime_step(t, y, q, qd, stroke, has_stroke, u, ipar, par, modes, K, C_r, D_r, C_o, D_o, M_cur, Ad, Bd,
                  vmin, vmax, gains, max_stroke, stroke_rows, noise_std, noise_buf, f_kind, f_signs, f_par,
-                 x_bar, x_hat, y_lp, x_prev, x_hp, u_prev, u_cmd, last, flags, stuck, stuck_set,
+                 x_bar, x_hat, y_lp, x_prev, x_hp, u_prev, u_cmd, last, flags, stuck, stuck_set, gate,
                  w_y, w_x, w_u, w_st):
     """One period of the runtime controller (module docstring); writes the voltages to ``u``."""
     r = modes.shape[0]
@@ -208,10 +214,18 @@ def runtime_step(t, y, q, qd, stroke, has_stroke, u, ipar, par, modes, K, C_r, D
                 u[j] = 0.0
     for j in range(na):
         u[j] = min(max(u[j], vmin[j]), vmax[j])
-    if ipar[_STROKE] != 0:  # behind the low-pass only for the commands that bypass it (faults)
+    if ipar[_STROKE] != 0 and ipar[_USE_OUT] == 0:
         for j in range(na):
-            if ipar[_USE_OUT] == 0 or w_u[j] != 0.0:
-                u[j] = _stroke_limited(u[j], w_st[j], max_stroke[j])
+            u[j] = _stroke_limited(u[j], w_st[j], max_stroke[j])
+    elif ipar[_STROKE] != 0:  # the faulted commands bypass the low-pass: their cut through a gate behind the same
+        a = par[_A_OUT]
+        for j in range(na):
+            if w_u[j] != 0.0:
+                target = 0.0 if _pushes_beyond(u[j], w_st[j], max_stroke[j]) else 1.0
+                gate[j] = a * gate[j] + (1.0 - a) * target
+                u[j] = gate[j] * u[j]
+            else:
+                gate[j] = 1.0
     if ipar[_ZROB] == 0:
         for i in range(n2):
             x_bar[i] = _row_dot(Ad, i, x_hat) + _row_dot(Bd, i, u)
@@ -229,8 +243,8 @@ def _runtime_cfunc_body(t, y, n_s, q, qd, n_q, stroke, has_stroke, u, n_act, ctx
                  ctx_i64(ctx, 18, 1), ctx_f64(ctx, 19, 2), ctx_f64(ctx, 20, 2),
                  ctx_f64(ctx, 21, 1), ctx_f64(ctx, 22, 1), ctx_f64(ctx, 23, 1), ctx_f64(ctx, 24, 1),
                  ctx_f64(ctx, 25, 1), ctx_f64(ctx, 26, 1), ctx_f64(ctx, 27, 1), ctx_f64(ctx, 28, 1),
-                 ctx_i64(ctx, 29, 1), ctx_f64(ctx, 30, 2), ctx_i64(ctx, 31, 1),
-                 ctx_f64(ctx, 32, 1), ctx_f64(ctx, 33, 1), ctx_f64(ctx, 34, 1), ctx_f64(ctx, 35, 1))
+                 ctx_i64(ctx, 29, 1), ctx_f64(ctx, 30, 2), ctx_i64(ctx, 31, 1), ctx_f64(ctx, 32, 1),
+                 ctx_f64(ctx, 33, 1), ctx_f64(ctx, 34, 1), ctx_f64(ctx, 35, 1), ctx_f64(ctx, 36, 1))
 
 
 @functools.lru_cache(maxsize=1)
@@ -283,7 +297,7 @@ def compile_runtime(c) -> CompiledController | None:
               np.ascontiguousarray(c.gains), np.ascontiguousarray(c.max_stroke), stroke_rows, noise_std, noise_buf,
               f_kind, f_signs, f_par,
               c._x_bar, c._x_hat, c._y_lp, c._x_prev, c._x_hp, c._u_prev, c._u_cmd, c._last, c._flags,
-              c._stuck, c._stuck_set, np.zeros(ns), np.zeros(n2), np.zeros(na), np.zeros(na)]
+              c._stuck, c._stuck_set, c._gate, np.zeros(ns), np.zeros(n2), np.zeros(na), np.zeros(na)]
     ctx = pack_arrays(*arrays)
     keep = [arrays, c]
     prepare = None

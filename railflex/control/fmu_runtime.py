@@ -42,7 +42,7 @@ from typing import Literal
 import numpy as np
 
 from railflex.actuators.piezo import StackActuator, actuator_limits, elongation_row
-from railflex.control.runtime import Fault, RuntimeController
+from railflex.control.runtime import Fault, RuntimeController, _stroke_limit
 from railflex.errors import InputError
 
 __all__ = ["FmuController", "ControllerInterface", "check_controller_fmu", "fmu_controller"]
@@ -250,8 +250,7 @@ class FmuController:
         u = np.clip(u, self.voltage_min, self.voltage_max)
         if self.stroke_rows is not None and np.any(np.isfinite(self.max_stroke)):
             s = self.stroke_rows @ np.asarray(modal_q, float) if stroke is None else np.asarray(stroke, float)
-            beyond = np.abs(s) >= self.max_stroke
-            u = np.where(beyond & (np.sign(u) == np.sign(s)), 0.0, u)
+            u = _stroke_limit(u, s, self.max_stroke)  # no output low-pass here: the plain cut
         self._u_prev[:] = u
         return u
 

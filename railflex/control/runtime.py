@@ -26,7 +26,12 @@ further) sits ahead of the output low-pass so that its cut decays with the low-p
 straight to 0 V is a one-period force step that rings the stacks' own frequency response
 modes (420-476 Hz on the metro car body, near the 500 Hz Nyquist frequency of 1 kHz), whose
 stroke then crosses the limit every other period -- a relay limit cycle (measured: a 600 s
-carbody-alone ZRmB run diverged 40 s after the first stroke-limit hit).
+carbody-alone ZRmB run diverged 40 s after the first stroke-limit hit). A faulted command
+bypasses the low-pass (a step fault is a step); its stroke limit is a gate in [0, 1] that
+follows the cut (0 while the stack pushes beyond its free stroke, else 1) through the same
+low-pass and scales the command. A cut straight to 0 V set off that limit cycle after fault
+2's 25 kN step on metro-curve at 0.5 and 0.25 ms (the floor rang at 500-1200 m/s^2 for the
+rest of the run); with the gate the response dies out as without any limit.
 
 :class:`StateSpaceController` runs a dynamic output-feedback controller (LQG, H2,
 H-infinity, :mod:`railflex.control.synthesis`) on the measured sensors instead: the continuous
@@ -280,6 +285,7 @@ class RuntimeController:
             self._flags = np.zeros(3, np.int64)  # y_lp set, x_prev set, next pre-drawn noise row
             self._stuck = np.zeros((len(self.faults), na))
             self._stuck_set = np.zeros(len(self.faults), np.int64)
+            self._gate = np.ones(na)  # stroke-limit gate of the faulted commands
         self._x_bar[:] = 0.0
         if x0 is not None:
             self.x_bar = x0
@@ -288,6 +294,7 @@ class RuntimeController:
             a[...] = 0.0
         self._flags[:] = 0
         self._stuck_set[:] = 0
+        self._gate[:] = 1.0
         self.rng = np.random.default_rng(self.seed)
 
     def _set(self, name: str, arr: np.ndarray, value) -> None:
@@ -397,9 +404,12 @@ class RuntimeController:
         faulted = self._fault_mask(t)
         u = self._apply_faults(t, u)
         u = np.clip(u, self.voltage_min, self.voltage_max)
-        if s is not None:  # behind the low-pass only for the commands that bypass it (faults)
-            limited = _stroke_limit(u, s, self.max_stroke)
-            u = limited if self.a_out is None else np.where(faulted, limited, u)
+        if s is not None and self.a_out is None:
+            u = _stroke_limit(u, s, self.max_stroke)
+        elif s is not None:  # the faulted commands bypass the low-pass: their cut through a gate behind the same
+            target = np.where(_pushes_beyond(u, s, self.max_stroke), 0.0, 1.0)
+            self._gate[:] = np.where(faulted, self.a_out * self._gate + (1.0 - self.a_out) * target, 1.0)
+            u = np.where(faulted, self._gate * u, u)
         if self.mode == "ZRmB":
             self._x_bar[:] = self.Ad @ self._x_hat + self.Bd @ u
         self._u_prev[:] = u
@@ -440,10 +450,14 @@ class RuntimeController:
         return u
 
 
+def _pushes_beyond(u: np.ndarray, stroke: np.ndarray, max_stroke: np.ndarray) -> np.ndarray:
+    """(n_act,) bool: the actuator is at or beyond its free stroke and its command pushes further."""
+    return (np.abs(stroke) >= max_stroke) & (np.sign(u) == np.sign(stroke))
+
+
 def _stroke_limit(u: np.ndarray, stroke: np.ndarray, max_stroke: np.ndarray) -> np.ndarray:
     """``u`` with 0 V for each actuator at or beyond its free stroke whose command pushes further."""
-    beyond = np.abs(stroke) >= max_stroke
-    return np.where(beyond & (np.sign(u) == np.sign(stroke)), 0.0, u)
+    return np.where(_pushes_beyond(u, stroke, max_stroke), 0.0, u)
 
 
 def _discrete_process_covariance(A: np.ndarray, Qc: np.ndarray, dt: float) -> np.ndarray:
