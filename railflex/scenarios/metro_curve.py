@@ -89,14 +89,14 @@ at every step. Measured on rigid rails over 14 s against the explicit contact at
 Wk weighted RMS at the nine floor points, uncontrolled and observer): explicit 0.5 ms within
 0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, 19x real
 time against 13-17.5x at the explicit 0.5 ms (controlled, ``railflex bench``; the contact's
-sub-steps are about half of a 1 ms step). The shipped step is 1 ms on the flexible track: at 0.5
-ms and at 0.25 ms fault 2's 25 kN step sets off a limit cycle -- the car body's 420-430 Hz
-modes overshoot the stacks' free stroke, the stroke limit (:mod:`railflex.control.runtime`)
-cuts the faulted voltages to 0 V and back every controller period, and the floor rings at
-500-1200 m/s^2 for the rest of the run (on rigid rails too; the output rate's decimation hides
-most of it: at 0.5 ms floor RMS 119-157 m/s^2 unweighted, at 0.25 ms below 1) -- while at 1 ms
-the build damps those modes numerically (:mod:`railflex.mjcf.build`) and the cycle does not
-start (tests/test_scenarios_metro_curve.py).
+sub-steps are about half of a 1 ms step). The shipped step is 1 ms on the flexible track (within
+about 1 % of 0.125 ms, twice as fast as 0.5 ms). Fault 2's 25 kN step used to set off a limit
+cycle at 0.5 and 0.25 ms: the car body's 420-430 Hz modes overshot the stacks' free stroke, the
+stroke limit cut the faulted voltages to 0 V and back every controller period, and the floor
+rang at 500-1200 m/s^2 for the rest of the run (the output rate's decimation hid most of it: at
+0.5 ms floor RMS 119-157 m/s^2 unweighted, at 0.25 ms below 1). The faulted commands' stroke
+limit is now a gate behind the output low-pass (:mod:`railflex.control.runtime`) and the
+response dies out at every step (tests/test_scenarios_metro_curve.py).
 On other track seeds (2-4) the Y/Q of single wheels moves by up to
 2.25 % at the explicit 0.5 ms and 4.6 % at the sub-stepped 1 ms, 0.92 % at 0.25 ms: the wheels'
 moments of lift (``wheel_lift_s``), see :mod:`railflex.track.contact`, "Sub-stepped contact"."""
@@ -125,7 +125,7 @@ class MetroCurveConfig:
     fault2_time_s: float = param(8.89, ge=0.0, unit="s", doc="step of fault 2 (seed: time of max Y/Q)")
     timestep: float = param(1e-3, gt=0.0, le=1e-3, unit="s",
                             doc="MuJoCo time step (1 ms: within about 1 % of 0.125 ms on the flexible track; "
-                                "at 0.5 and 0.25 ms fault 2's step sets off a stroke-limit limit cycle on the car body's 420 Hz modes)")
+                                "0.5 ms within 0.5 % at twice the cost)")
     output_rate_hz: float = param(500.0, ge=200.0, le=2000.0, unit="Hz", doc="at most 1 / (2 timestep)")
     exaggeration: float = param(100.0, gt=0.0)
     control: MetroControlConfig = param(MetroControlConfig())
