@@ -116,6 +116,23 @@ def test_sampled_continuous_forces_are_not_held(beam):
     assert np.all(err < 6e-3), err
 
 
+def test_held_forces_equal_held_voltages(beam):
+    """``hold_forces=True`` (the FMU's force inputs, held over communication steps) holds the
+    forces like a controller's voltages: the same run as the voltages force / gain."""
+    vehicle, _ = beam
+    h = float(vehicle.model.opt.timestep)
+    U = _voltages(100, len(vehicle.actuators), seed=7)
+    fv = np.asarray(vehicle.act_fv, float)
+    ref = Simulation(vehicle).run(len(U) * 2 * h, controller=_Sequence(U, 2 * h), record_every=1)
+    held = Simulation(vehicle).run(len(U) * 2 * h, actuator_forces=lambda t: U[int(round(t / h)) // 2] * fv,
+                                   hold_forces=True, record_every=1)
+    sampled = Simulation(vehicle).run(len(U) * 2 * h, actuator_forces=lambda t: U[int(round(t / h)) // 2] * fv,
+                                      record_every=1)
+    scale = np.abs(ref.modal_q - ref.modal_q[0]).max()  # the response (not the static deflection)
+    np.testing.assert_allclose(held.modal_q, ref.modal_q, rtol=0, atol=1e-9 * scale)
+    assert np.abs(sampled.modal_q - ref.modal_q).max() > 1e-2 * scale  # point samples: each change h/2 early
+
+
 def test_native_step_holds_voltages_written_between_steps(beam):
     """Voltages a user writes into the native model's data between steps are held from that
     step on like a controller's (the reference loop with the same sequence, to 1e-9)."""

@@ -299,6 +299,7 @@ class VehiclePlant:
         elif self.n_act:
             forces = np.asarray(self.inputs, dtype=float).copy()
             kw["actuator_forces"] = lambda t: forces
+            kw["hold_forces"] = True  # held over the communication step, like the voltages
         res = self.simulation.run(h, record_every=1, reset=not self._started, **kw)
         self._started = True
         self._applied = res.voltage[-1].copy() if self.n_act else self._applied

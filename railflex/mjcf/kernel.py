@@ -432,8 +432,8 @@ def held_mean(ctrl_before, ctrl, out):
     out 3.2 % off a 0.125 ms run, 0.35 % with the mean). With the mean a free mass under a held
     force is integrated exactly (tests/test_mjcf_held_input.py). Where the voltages did not
     change, ``out`` equals ``ctrl`` bit for bit. Inputs that are point values of a continuous
-    signal at t_n (``Simulation.run(actuator_forces=...)``) are not held: the run passes them
-    with ``ctrl_before = ctrl``."""
+    signal at t_n (``Simulation.run(actuator_forces=...)`` without ``hold_forces``) are not
+    held: the run passes them with ``ctrl_before = ctrl``."""
     for j in range(ctrl.shape[0]):
         out[j] = 0.5 * (ctrl_before[j] + ctrl[j])
 

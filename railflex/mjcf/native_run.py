@@ -110,7 +110,8 @@ class NativeRun:
             cctl.prepare(-(-self.native.n_steps // every))
 
     def run(self, duration: float, *, controller=None, track_input=None, point_forces: Callable | None = None,
-            actuator_forces: Callable | None = None, record_every: int = 1, reset: bool = True) -> Result:
+            actuator_forces: Callable | None = None, hold_forces: bool = False, record_every: int = 1,
+            reset: bool = True) -> Result:
         """``duration`` s from the initial state (or the current one, ``reset=False``), sampled
         every ``record_every`` steps: the :class:`Result` of :meth:`Simulation.run` with the same
         arguments. ``controller``, ``track_input``, ``point_forces`` must be the native model's

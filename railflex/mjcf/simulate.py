@@ -30,7 +30,10 @@ included). ``Simulation(compiled_controller=False)``, controllers without ``comp
 ``actuator_forces`` and the Python loop call the controller from Python once per period.
 
 Fault cases: ``actuator_forces(t) -> (n_act,)`` in N (N m for patches) replaces the
-controller: the force is applied exactly (voltage = force / gain, no voltage limit).
+controller: the force is applied exactly (voltage = force / gain, no voltage limit), sampled
+at every step as a continuous signal; ``hold_forces=True`` holds it like a controller's
+voltages instead (piecewise constant: the step where it changes integrates the mean of before
+and after, :func:`railflex.mjcf.kernel.held_mean`), e.g. inputs held over co-simulation steps.
 
 Track input: ``track_input.wheelset_motion(t (N,), x (4,)) -> (N, 4, 6)`` with columns
 ``(y, z, roll, y', z', roll')`` (m, rad, m/s, rad/s) of wheelsets at body x positions
@@ -283,6 +286,7 @@ class Simulation:
         track_input=None,
         point_forces: Callable | None = None,
         actuator_forces: Callable | None = None,
+        hold_forces: bool = False,
         record_every: int = 1,
         reset: bool = True,
     ) -> Result:
@@ -407,7 +411,8 @@ class Simulation:
                         if actuator_forces is not None:
                             f = np.asarray(actuator_forces(t0), float).reshape(n_act)
                             ctrl[:] = f / v.act_fv
-                            self._ctrl_before[:] = ctrl  # a point value of the signal at t0, not held
+                            if not hold_forces:
+                                self._ctrl_before[:] = ctrl  # a point value of the signal at t0, not held
                         else:
                             y = v.sen_C @ q
                             u = np.asarray(controller(t0, y, q, mode_v[v.mode_dadr]), float).reshape(n_act)
