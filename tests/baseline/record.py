@@ -18,7 +18,7 @@ SHORT_RUNS: dict[str, list[str]] = {
     "beam-vehicle": ["duration=2.5", "weakened_duration=2.5", "settle=1.0"],
     "carbody-alone": ["duration=1.0", "settle=0.5"],
     "metro-straight": ["duration=2.5", "settle=1.0", "cases=nominal,stiff2,load50"],
-    "metro-curve": ["duration=2.5", "settle=1.0", "cases=regular,fault1"],
+    "metro-curve": ["duration=2.5", "settle=1.0", "cases=regular,fault1,fault2", "fault2_time_s=1.5"],
     "occupancy": ["loads=[0.0, 100.0]", "distributions=[\"mid\"]"],
     "modal-synthesis": ["studies=[\"ladder-frame\"]", "frame_elements_per_metre=6.0", "frame_modes=8"],
     "bounce": [],
