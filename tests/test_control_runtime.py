@@ -290,3 +290,32 @@ def test_faulted_command_stroke_limit_is_a_gate_behind_the_output_lowpass():
     back = [ctl((4 + k) * 1e-3, None, inside, zero)[0] for k in range(2)]
     g3 = a ** 3
     np.testing.assert_allclose(back, full * np.array([a * g3 + 1 - a, a * (a * g3 + 1 - a) + 1 - a]), rtol=1e-12)
+
+
+def test_stroke_limit_without_output_lowpass_is_a_gate():
+    """Without an output low-pass the stroke limit scales the command by a gate with the corner
+    railflex.constants.STROKE_GATE_HZ: beyond the free stroke and pushing further the voltage
+    falls by that factor per period (no step to 0 V); pulling back is not limited."""
+    from railflex.constants import STROKE_GATE_HZ
+
+    body = _stack_body()
+    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
+    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
+    m = modal_state_space(body, acts, sens)
+    fb = place_damping(m, [0, 1])
+    ctl = runtime_controller(body, fb, mode="ZRoB", lowpass_hz=None, highpass_hz=None)
+    g = elongation_row(body, 5, 15)
+    beyond = 1.1 * acts[0].max_stroke * g / (g @ g)
+    d = -fb.K[0, 2:]  # modal velocities giving s1 an outward (positive) command of 500 V
+    qd = np.zeros(3)
+    qd[:2] = (500.0 + fb.K[0, :2] @ beyond[:2]) / (d @ d) * d
+    cmd = -fb.K @ np.concatenate([beyond[:2], qd[:2]])
+    assert cmd[0] == pytest.approx(500.0) and g @ beyond > 0
+    a = np.exp(-2 * np.pi * STROKE_GATE_HZ * 1e-3)
+    u = [ctl(k * 1e-3, None, beyond, qd)[0] for k in range(3)]
+    np.testing.assert_allclose(u, 500.0 * a ** np.arange(1, 4), rtol=1e-12)
+    ctl.reset()
+    u_back = ctl(0.0, None, beyond, -qd)[0]  # pulling back from beyond the stroke: not limited
+    expected = -fb.K[0] @ np.concatenate([beyond[:2], -qd[:2]])
+    assert expected < 0 and u_back == pytest.approx(np.clip(expected, -1000.0, 1000.0), rel=1e-12)
+

@@ -58,6 +58,32 @@ def test_statespace_compiled_equals_python(rig, saturation, gain):
         assert np.isclose(np.abs(ra.voltage).max(), 1000.0)  # saturates at the stack limit
 
 
+def test_statespace_stroke_gate_compiled_equals_python(rig):
+    """Strokes beyond a small free stroke: the stroke-limit gate (railflex.control.runtime.stroke_gate)
+    acts, compiled = Python, and no voltage is cut straight to 0 V."""
+    rng = np.random.default_rng(1)
+    n, ns, na = 6, 3, 3
+    A = -np.diag(np.geomspace(5.0, 200.0, n)) + 3.0 * rng.standard_normal((n, n))
+    By = 1e7 * rng.standard_normal((n, ns))
+    Bu = 0.1 * rng.standard_normal((n, na))
+    C = rng.standard_normal((na, n))
+    v = rig["vehicle"]
+    q0 = v.qpos0[v.mode_qadr]
+    out = []
+    for compiled in (False, True):
+        inner = statespace_controller(rig["body"], rig["acts"], A, By, Bu, C, np.zeros((na, ns)), dt=1e-3)
+        inner.max_stroke[:] = 2e-7
+        ctl = ZeroedController(inner, y0=v.sen_C @ q0, q0=q0)
+        res = Simulation(v, compiled_controller=compiled).run(1.0, controller=ctl, track_input=rig["track"],
+                                                              record_every=2)
+        out.append((res, inner))
+    (ra, ca), (rb, cb) = out
+    beyond = np.abs(ra.actuator_stroke) >= 2e-7
+    assert beyond.mean() > 0.05 and np.abs(ra.voltage).max() > 10.0
+    for a, b in ((ra.voltage, rb.voltage), (ca.x, cb.x), (ca._gate, cb._gate)):
+        assert np.max(np.abs(a - b)) <= 1e-8 * max(np.max(np.abs(a)), 1e-300)
+
+
 @pytest.fixture(scope="module")
 def metro_designs():
     from railflex.scenarios.metro_common import MetroControlConfig, build_design

@@ -65,8 +65,10 @@ def test_friction_sets_the_contact_and_the_nadal_limit():
     assert element._sett[0] == 0.2
 
 
-@pytest.mark.parametrize("overrides", [(), ("timestep=0.00025",)], ids=["shipped", "0.25ms"])
-def test_fault2_step_leaves_the_floor_accelerations_physical(overrides):
+@pytest.mark.parametrize("overrides, variant", [((), "uncontrolled"), (("timestep=0.00025",), "uncontrolled"),
+                                               (("control.method=lqr",), "observer")],
+                         ids=["shipped", "0.25ms", "lqg"])
+def test_fault2_step_leaves_the_floor_accelerations_physical(overrides, variant):
     """Fault 2's 25 kN step (here at t = 3 s) at the shipped step, every step recorded: the car
     body's response to it dies out (largest floor acceleration 0.3-0.4 s after the step at
     most 5 m/s^2, measured 1.9, the level before the step 2.1) and the faulted stacks hold their
@@ -77,14 +79,16 @@ def test_fault2_step_leaves_the_floor_accelerations_physical(overrides):
     faulted voltages to 0 V and back every controller period, and the floor rang at 500-1200
     m/s^2 for the rest of the run (the output rate's decimation hid most of it) -- until the
     faulted commands' stroke limit became a gate behind the output low-pass
-    (railflex.control.runtime); the test at 0.25 ms below checks that."""
+    (railflex.control.runtime); the test at 0.25 ms checks that. The LQG controller (dynamic
+    output feedback, no output low-pass) rang at 1200 m/s^2 after the step even at 1 ms with the
+    plain cut; its commands now pass the same gate."""
     from railflex.scenarios import metro_common, metro_curve
     from railflex.scenarios.runner import resolve_config
 
     cfg = resolve_config("metro-curve", overrides=("fault2_time_s=3.0",) + overrides)
     design = metro_common.build_design(cfg.control)
     vehicle, sim, _ = metro_curve.rolling_simulation(cfg, design)
-    ctl = metro_curve.make_controller(cfg, design, "uncontrolled", "fault2", vehicle)
+    ctl = metro_curve.make_controller(cfg, design, variant, "fault2", vehicle)
     res = sim.run(3.4, controller=ctl, record_every=1)
     acc = np.abs(res.floor_acc).max(axis=tuple(range(1, res.floor_acc.ndim)))
     before = acc[(res.time > 2.9) & (res.time < 3.0)].max()

@@ -22,7 +22,7 @@ same as well. Faults (harmonic, step, stuck, dead) are compiled as a table.
 
 :func:`compile_statespace` compiles :class:`railflex.control.runtime.StateSpaceController`
 (u = C x + D_y y, "scale" saturation, voltage and stroke limits, x <- Ad x + Byd y + Bud u) on
-its own state arrays (``_x``, ``_u_prev``, ``_last``); with faults it returns None (the
+its own state arrays (``_x``, ``_u_prev``, ``_last``, ``_gate``); with faults it returns None (the
 Python path runs).
 
 :func:`compile_zeroed` does the same for :class:`railflex.control.zeroed.ZeroedController`
@@ -55,7 +55,7 @@ FAULT_KINDS = ("harmonic", "step", "stuck", "dead")
 # ipar entries of the runtime context
 _ZROB, _REDUCED, _USE_LP, _USE_HP, _USE_OUT, _SCALE, _STROKE, _NOISE = range(8)
 # par entries
-_A_LP, _A_HP, _A_OUT, _T_ON = range(4)
+_A_LP, _A_HP, _A_OUT, _T_ON, _A_GATE = range(5)
 
 
 @numba.njit(cache=True, inline="always")
@@ -90,6 +90,14 @@ def _scale_into_limits(u, vmin, vmax, na):
 def _pushes_beyond(v, s, max_stroke):
     """The stroke ``s`` is at or beyond ``max_stroke`` and the command ``v`` pushes further."""
     return abs(s) >= max_stroke and ((v > 0 and s > 0) or (v < 0 and s < 0))
+
+
+@numba.njit(cache=True, inline="always")
+def _gated(gate, j, v, s, max_stroke, a):
+    """``v`` scaled by the stroke-limit gate ``gate[j]``, updated first (railflex.control.runtime.stroke_gate)."""
+    target = 0.0 if _pushes_beyond(v, s, max_stroke) else 1.0
+    gate[j] = a * gate[j] + (1.0 - a) * target
+    return gate[j] * v
 
 
 @numba.njit(cache=True, inline="always")
@@ -214,16 +222,10 @@ def runtime_step(t, y, q, qd, stroke, has_stroke, u, ipar, par, modes, K, C_r, D
                 u[j] = 0.0
     for j in range(na):
         u[j] = min(max(u[j], vmin[j]), vmax[j])
-    if ipar[_STROKE] != 0 and ipar[_USE_OUT] == 0:
+    if ipar[_STROKE] != 0:  # the commands that bypass the output low-pass (faults; all without one): gated
         for j in range(na):
-            u[j] = _stroke_limited(u[j], w_st[j], max_stroke[j])
-    elif ipar[_STROKE] != 0:  # the faulted commands bypass the low-pass: their cut through a gate behind the same
-        a = par[_A_OUT]
-        for j in range(na):
-            if w_u[j] != 0.0:
-                target = 0.0 if _pushes_beyond(u[j], w_st[j], max_stroke[j]) else 1.0
-                gate[j] = a * gate[j] + (1.0 - a) * target
-                u[j] = gate[j] * u[j]
+            if ipar[_USE_OUT] == 0 or w_u[j] != 0.0:
+                u[j] = _gated(gate, j, u[j], w_st[j], max_stroke[j], par[_A_GATE])
             else:
                 gate[j] = 1.0
     if ipar[_ZROB] == 0:
@@ -281,7 +283,7 @@ def compile_runtime(c) -> CompiledController | None:
     ipar[_SCALE] = c.saturation == "scale"
     ipar[_STROKE] = c.stroke_rows is not None
     ipar[_NOISE] = noise
-    par = np.array([c.a_lp or 0.0, c.a_hp or 0.0, c.a_out or 0.0, c.t_on])
+    par = np.array([c.a_lp or 0.0, c.a_hp or 0.0, c.a_out or 0.0, c.t_on, c.a_gate])
     nf = len(c.faults)
     f_kind = np.array([FAULT_KINDS.index(f.kind) for f in c.faults], np.int64)
     f_signs = np.array([f.signs for f in c.faults], float).reshape(nf, na)
@@ -413,7 +415,7 @@ def compile_zeroed(z, inner: CompiledController) -> CompiledController:
 # --- StateSpaceController --------------------------------------------------------------------
 @numba.njit(cache=True)
 def statespace_step(t, y, q, stroke, has_stroke, u, ipar, par, Ad, Byd, Bud, C, D_y, vmin, vmax, max_stroke,
-                    stroke_rows, x, u_prev, last, w_x):
+                    stroke_rows, x, u_prev, last, gate, w_x):
     """One period of StateSpaceController (module docstring); writes the voltages to ``u``."""
     n = x.shape[0]
     na = u.shape[0]
@@ -438,8 +440,7 @@ def statespace_step(t, y, q, stroke, has_stroke, u, ipar, par, Ad, Byd, Bud, C, 
                 s = 0.0
                 for k in range(stroke_rows.shape[1]):
                     s += stroke_rows[j, k] * q[k]
-            if abs(s) >= max_stroke[j] and ((u[j] > 0 and s > 0) or (u[j] < 0 and s < 0)):
-                u[j] = 0.0
+            u[j] = _gated(gate, j, u[j], s, max_stroke[j], par[1])
     for i in range(n):
         acc = 0.0
         for k in range(n):
@@ -460,7 +461,8 @@ def _statespace_cfunc_body(t, y, n_s, q, qd, n_q, stroke, has_stroke, u, n_act, 
                     numba.carray(u, (n_act,)), ctx_i64(ctx, 0, 1), ctx_f64(ctx, 1, 1), ctx_f64(ctx, 2, 2),
                     ctx_f64(ctx, 3, 2), ctx_f64(ctx, 4, 2), ctx_f64(ctx, 5, 2), ctx_f64(ctx, 6, 2),
                     ctx_f64(ctx, 7, 1), ctx_f64(ctx, 8, 1), ctx_f64(ctx, 9, 1), ctx_f64(ctx, 10, 2),
-                    ctx_f64(ctx, 11, 1), ctx_f64(ctx, 12, 1), ctx_f64(ctx, 13, 1), ctx_f64(ctx, 14, 1))
+                    ctx_f64(ctx, 11, 1), ctx_f64(ctx, 12, 1), ctx_f64(ctx, 13, 1), ctx_f64(ctx, 14, 1),
+                    ctx_f64(ctx, 15, 1))
 
 
 @functools.lru_cache(maxsize=1)
@@ -477,11 +479,11 @@ def compile_statespace(c) -> CompiledController | None:
     if c.stroke_rows is not None and n_q < 0:
         return None
     ipar = np.array([c.saturation == "scale", c.stroke_rows is not None], np.int64)
-    par = np.array([c.t_on])
+    par = np.array([c.t_on, c.a_gate])
     arrays = [ipar, par, np.ascontiguousarray(c.Ad), np.ascontiguousarray(c.Byd), np.ascontiguousarray(c.Bud),
               np.ascontiguousarray(c.C), np.ascontiguousarray(c.D_y), np.ascontiguousarray(c.voltage_min),
               np.ascontiguousarray(c.voltage_max), np.ascontiguousarray(c.max_stroke),
-              _mat(c.stroke_rows, (na, 0)), c._x, c._u_prev, c._last, np.zeros(c._x.size)]
+              _mat(c.stroke_rows, (na, 0)), c._x, c._u_prev, c._last, c._gate, np.zeros(c._x.size)]
     ctx = pack_arrays(*arrays)
     fn = _statespace_cfunc()
     return CompiledController(address=int(fn.address), context=ctx, sizes=(ns, n_q, na), keep=(arrays, c, fn))

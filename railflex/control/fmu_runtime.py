@@ -42,7 +42,7 @@ from typing import Literal
 import numpy as np
 
 from railflex.actuators.piezo import StackActuator, actuator_limits, elongation_row
-from railflex.control.runtime import Fault, RuntimeController, _stroke_limit
+from railflex.control.runtime import Fault, RuntimeController, gate_factor, stroke_gate
 from railflex.errors import InputError
 
 __all__ = ["FmuController", "ControllerInterface", "check_controller_fmu", "fmu_controller"]
@@ -184,6 +184,7 @@ class FmuController:
         self._u_prev = np.zeros(n_act)
         self._stuck = np.zeros((len(self.faults), n_act))
         self._stuck_set = np.zeros(len(self.faults), np.int64)
+        self._gate = np.ones(n_act)  # stroke-limit gate (railflex.control.runtime.stroke_gate)
         self._times: list[float] = []
         self._commands: list[np.ndarray] = []
 
@@ -217,6 +218,7 @@ class FmuController:
         self._u_prev[:] = 0.0
         self._stuck[:] = 0.0
         self._stuck_set[:] = 0
+        self._gate[:] = 1.0
         self._times.clear()
         self._commands.clear()
 
@@ -250,7 +252,7 @@ class FmuController:
         u = np.clip(u, self.voltage_min, self.voltage_max)
         if self.stroke_rows is not None and np.any(np.isfinite(self.max_stroke)):
             s = self.stroke_rows @ np.asarray(modal_q, float) if stroke is None else np.asarray(stroke, float)
-            u = _stroke_limit(u, s, self.max_stroke)  # no output low-pass here: the plain cut
+            u = stroke_gate(self._gate, u, s, self.max_stroke, gate_factor(self.dt))
         self._u_prev[:] = u
         return u
 

@@ -31,7 +31,11 @@ bypasses the low-pass (a step fault is a step); its stroke limit is a gate in [0
 follows the cut (0 while the stack pushes beyond its free stroke, else 1) through the same
 low-pass and scales the command. A cut straight to 0 V set off that limit cycle after fault
 2's 25 kN step on metro-curve at 0.5 and 0.25 ms (the floor rang at 500-1200 m/s^2 for the
-rest of the run); with the gate the response dies out as without any limit.
+rest of the run); with the gate the response dies out as without any limit. Commands that pass
+no output low-pass at all (a runtime controller built without one, :class:`StateSpaceController`,
+the FMU controllers) have the same gate with the corner :data:`railflex.constants.STROKE_GATE_HZ`
+(:func:`stroke_gate`; with the plain cut, metro-curve's LQG controller rang at 1200 m/s^2 after
+fault 2 even at the shipped 1 ms).
 
 :class:`StateSpaceController` runs a dynamic output-feedback controller (LQG, H2,
 H-infinity, :mod:`railflex.control.synthesis`) on the measured sensors instead: the continuous
@@ -66,7 +70,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from railflex.actuators.piezo import StackActuator, actuator_limits, elongation_row
-from railflex.constants import CONTROLLER_RATE_HZ, SENSOR_LOWPASS_HZ, STATE_HIGHPASS_HZ
+from railflex.constants import CONTROLLER_RATE_HZ, SENSOR_LOWPASS_HZ, STATE_HIGHPASS_HZ, STROKE_GATE_HZ
 from railflex.control.design import Observer, StateFeedback, place_poles_robust
 from railflex.errors import InputError
 from railflex.flexbody.body import FlexibleBody
@@ -82,6 +86,8 @@ __all__ = [
     "runtime_controller",
     "StateSpaceController",
     "statespace_controller",
+    "stroke_gate",
+    "gate_factor",
     "F_MAX_SEED",
 ]
 
@@ -204,6 +210,7 @@ class RuntimeController:
         if output_lowpass_hz is not None and not output_lowpass_hz > 0:
             raise InputError(f"output_lowpass_hz: expected > 0 Hz or None, got {output_lowpass_hz}")
         self.a_out = None if output_lowpass_hz is None else float(np.exp(-2 * np.pi * output_lowpass_hz * dt))
+        self.a_gate = gate_factor(dt) if self.a_out is None else self.a_out  # the stroke limit's gate
         if saturation not in ("clip", "scale"):
             raise InputError(f"saturation: expected 'clip' or 'scale', got '{saturation}'")
         self.saturation = saturation
@@ -404,12 +411,9 @@ class RuntimeController:
         faulted = self._fault_mask(t)
         u = self._apply_faults(t, u)
         u = np.clip(u, self.voltage_min, self.voltage_max)
-        if s is not None and self.a_out is None:
-            u = _stroke_limit(u, s, self.max_stroke)
-        elif s is not None:  # the faulted commands bypass the low-pass: their cut through a gate behind the same
-            target = np.where(_pushes_beyond(u, s, self.max_stroke), 0.0, 1.0)
-            self._gate[:] = np.where(faulted, self.a_out * self._gate + (1.0 - self.a_out) * target, 1.0)
-            u = np.where(faulted, self._gate * u, u)
+        if s is not None:  # the commands that bypass the output low-pass (faults; all without one): gated
+            u = stroke_gate(self._gate, u, s, self.max_stroke, self.a_gate,
+                            where=None if self.a_out is None else faulted)
         if self.mode == "ZRmB":
             self._x_bar[:] = self.Ad @ self._x_hat + self.Bd @ u
         self._u_prev[:] = u
@@ -458,6 +462,26 @@ def _pushes_beyond(u: np.ndarray, stroke: np.ndarray, max_stroke: np.ndarray) ->
 def _stroke_limit(u: np.ndarray, stroke: np.ndarray, max_stroke: np.ndarray) -> np.ndarray:
     """``u`` with 0 V for each actuator at or beyond its free stroke whose command pushes further."""
     return np.where(_pushes_beyond(u, stroke, max_stroke), 0.0, u)
+
+
+def gate_factor(dt: float) -> float:
+    """Per-period factor of the stroke-limit gate, exp(-2 pi STROKE_GATE_HZ dt)."""
+    return float(np.exp(-2 * np.pi * STROKE_GATE_HZ * dt))
+
+
+def stroke_gate(gate: np.ndarray, u: np.ndarray, stroke: np.ndarray, max_stroke: np.ndarray, a: float, *,
+                where: np.ndarray | None = None) -> np.ndarray:
+    """``u`` scaled by the stroke-limit gate (module docstring), which is updated in place:
+    ``gate <- a gate + (1 - a) target``, target 0 while the actuator pushes beyond its free
+    stroke, else 1. Actuators outside ``where`` (bool mask; None: all) pass unchanged and
+    their gate returns to 1."""
+    target = np.where(_pushes_beyond(u, stroke, max_stroke), 0.0, 1.0)
+    new = a * gate + (1.0 - a) * target
+    if where is None:
+        gate[:] = new
+        return gate * u
+    gate[:] = np.where(where, new, 1.0)
+    return np.where(where, gate * u, u)
 
 
 def _discrete_process_covariance(A: np.ndarray, Qc: np.ndarray, dt: float) -> np.ndarray:
@@ -547,16 +571,19 @@ class StateSpaceController:
         self._last = np.zeros(na)
         self._stuck = np.zeros((len(self.faults), na))
         self._stuck_set = np.zeros(len(self.faults), np.int64)
+        self._gate = np.ones(na)  # stroke-limit gate (stroke_gate)
+        self.a_gate = gate_factor(self.dt)
 
     @property
     def order(self) -> int:
         return int(self.Ad.shape[0])
 
     def reset(self) -> None:
-        """Controller state, last voltages and stuck faults to zero."""
+        """Controller state, last voltages and stuck faults to zero, the stroke-limit gate open."""
         for a in (self._x, self._u_prev, self._last, self._stuck):
             a[...] = 0.0
         self._stuck_set[:] = 0
+        self._gate[:] = 1.0
 
     @property
     def x(self) -> np.ndarray:
@@ -589,8 +616,7 @@ class StateSpaceController:
         u = np.clip(u, self.voltage_min, self.voltage_max)
         if self.stroke_rows is not None:
             s = self.stroke_rows @ np.asarray(modal_q, dtype=float) if stroke is None else np.asarray(stroke, float)
-            beyond = np.abs(s) >= self.max_stroke
-            u = np.where(beyond & (np.sign(u) == np.sign(s)), 0.0, u)
+            u = stroke_gate(self._gate, u, s, self.max_stroke, self.a_gate)
         self._x[:] = self.Ad @ self._x + self.Byd @ y + self.Bud @ u
         self._u_prev[:] = u
         return u
