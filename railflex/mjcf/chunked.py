@@ -122,6 +122,9 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     out["floor_acc"] = interval_mean_acceleration(out["time"], out["floor_vel"], out["floor_acc"])
     k = int(decimate)
     if k > 1:
+        # what the decimation removes is checked by the metrics (above_output_rms): keep the recorded ones
+        out["floor_acc_recorded"] = out["floor_acc"]
+        out["decimate"] = k
         for f in _STRIDED:
             out[f] = out[f][::k]
         n = out["time"].shape[0]

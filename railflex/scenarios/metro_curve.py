@@ -67,7 +67,7 @@ from railflex.scenarios.metro_common import (
 )
 from railflex.scenarios.result import FLOOR_POINTS, Result, Run, Series, metrics_object, variant_metrics
 from railflex.scenarios.signals import spectra_of
-from railflex.scenarios.vehicle_series import floor_metrics, vehicle_scene, vehicle_series
+from railflex.scenarios.vehicle_series import floor_metrics, hidden_vibration, vehicle_scene, vehicle_series
 from railflex.track import WHEEL_OUTPUTS, WheelRailContact, safety_outputs, seed_curve, synthesize_irregularities
 from railflex.track.safety import LIFT_LOAD_N
 from railflex.track.contact import ContactOptions
@@ -282,7 +282,7 @@ def run(cfg: MetroCurveConfig, *, progress: bool = False, engine: str = "referen
             wheel_load_sum = float(np.mean(np.sum(wheels[start:, :, 0], axis=1)))
             variants[variant] = variant_metrics(weighted_rms=wrms, rms=rms, actuator_force_max_n=force,
                                                 actuator_stroke_max_m=stroke, y_over_q_max=yq,
-                                                extra={"wheel_lift_s": lift})
+                                                extra={"wheel_lift_s": lift, **hidden_vibration(out, start, rms)})
             load_sums[variant] = wheel_load_sum
             variation[variant] = {n.split(".")[0]: float(np.ptp(series[f"suspension/{n.replace('.', '/')}"][start:]))
                                   for n in springs}

@@ -7,6 +7,8 @@ Public names: :func:`vehicle_series`, :func:`floor_metrics`, :func:`vehicle_scen
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from railflex.errors import ModelError
@@ -14,8 +16,15 @@ from railflex.linalg import skew
 from railflex.scenarios.result import FlexSurface, Scene, SceneBody, Series, variant_metrics
 from railflex.scenarios.signals import weighted
 
-__all__ = ["vehicle_series", "floor_metrics", "case_metrics", "actuator_series", "static_strokes", "vehicle_scene",
-           "actuator_limits", "quat_to_rpy"]
+__all__ = ["vehicle_series", "floor_metrics", "case_metrics", "above_output_rms", "actuator_series", "static_strokes",
+           "vehicle_scene", "actuator_limits", "quat_to_rpy", "hidden_vibration", "HIDDEN_ACC_LIMIT_M_S2"]
+
+#: m/s^2: floor vibration above the output rate's band (removed by the decimation) beyond this
+#: RMS, and beyond the largest RMS kept, is reported as a warning: a car-body floor does not
+#: carry g-level vibration above a few hundred Hz, so it means a numerical artefact, hidden from
+#: the results (fault 2's stroke-limit limit cycle on metro-curve rang at 500-1200 m/s^2 above
+#: 250 Hz while the output's floor RMS stayed at 0.4 m/s^2).
+HIDDEN_ACC_LIMIT_M_S2 = 1.0
 
 
 def quat_to_rpy(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -106,19 +115,50 @@ def static_strokes(vehicle) -> np.ndarray:
     return vehicle.act_G @ vehicle.qpos0[vehicle.mode_qadr]
 
 
+def above_output_rms(arrays, settle_index: int) -> float:
+    """m/s^2: the largest RMS over the floor points of the vertical floor acceleration that the
+    output decimation removed (content above the output rate's Nyquist frequency), from output
+    sample ``settle_index`` on: ``sqrt(mean(a_rec^2) - mean(a_out^2))`` of the recorded and the
+    decimated series (:func:`railflex.mjcf.chunked.run_chunked`); 0 without decimation."""
+    rec = arrays.get("floor_acc_recorded")
+    k = int(arrays.get("decimate", 1))
+    if rec is None or k <= 1:
+        return 0.0
+    x = np.asarray(rec)[settle_index * k:, :, 2]
+    y = np.asarray(arrays["floor_acc"])[settle_index:, :, 2]
+    if x.shape[0] == 0 or y.shape[0] == 0:
+        return 0.0
+    removed = np.mean(x**2, axis=0) - np.mean(y**2, axis=0)
+    return float(np.sqrt(max(float(removed.max()), 0.0)))
+
+
+def hidden_vibration(arrays, settle_index: int, rms: dict) -> dict:
+    """``{"floor_acc_above_output_rms_m_s2": ...}`` (:func:`above_output_rms`) for a run's metrics,
+    with a RuntimeWarning when it exceeds :data:`HIDDEN_ACC_LIMIT_M_S2` and the largest plain
+    RMS kept (``rms``: point -> m/s^2)."""
+    hidden = above_output_rms(arrays, settle_index)
+    kept = max(rms.values(), default=0.0)
+    if hidden > HIDDEN_ACC_LIMIT_M_S2 and hidden > kept:
+        warnings.warn(f"floor acceleration above the output band: RMS {hidden:.3g} m/s^2 removed by the "
+                      f"decimation, against at most {kept:.3g} m/s^2 kept -- a numerical artefact hidden "
+                      f"from the results (check the time step)", RuntimeWarning, stacklevel=3)
+    return {"floor_acc_above_output_rms_m_s2": hidden}
+
+
 def case_metrics(vehicle, arrays, series: Series, *, points, settle_index: int, active: bool) -> dict:
     """The metrics of one run: ISO 2631 Wk weighted and plain RMS of a_z at ``points`` from
-    sample ``settle_index`` on, and for an active run the peak and RMS actuator force and
-    dynamic stroke (relative to the static equilibrium), over all actuators."""
+    sample ``settle_index`` on, the RMS the output decimation removed (:func:`hidden_vibration`),
+    and for an active run the peak and RMS actuator force and dynamic stroke (relative to the
+    static equilibrium), over all actuators."""
     wrms, rms = floor_metrics(series, points, settle_index)
     force = stroke = None
-    extra = None
+    extra = hidden_vibration(arrays, settle_index, rms)
     if active:
         f = arrays["actuator_force"][settle_index:]
         s = arrays["actuator_stroke"][settle_index:] - static_strokes(vehicle)[None, :]
         force, stroke = float(np.abs(f).max()), float(np.abs(s).max())
-        extra = {"actuator_force_rms_n": float(np.sqrt(np.mean(f**2))),
-                 "actuator_stroke_rms_m": float(np.sqrt(np.mean(s**2)))}
+        extra.update({"actuator_force_rms_n": float(np.sqrt(np.mean(f**2))),
+                      "actuator_stroke_rms_m": float(np.sqrt(np.mean(s**2)))})
     return variant_metrics(weighted_rms=wrms, rms=rms, actuator_force_max_n=force, actuator_stroke_max_m=stroke,
                            extra=extra)
 
