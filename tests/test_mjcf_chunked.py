@@ -42,3 +42,10 @@ def test_vibration_above_the_output_band_is_measured_and_warned():
         warned = [x for x in w if issubclass(x.category, RuntimeWarning)]
         assert len(warned) == (1 if hidden > HIDDEN_ACC_LIMIT_M_S2 else 0)
     assert above_output_rms({"floor_acc": rec[::2]}, 0) == 0.0  # not decimated: nothing removed
+    from railflex.scenarios.vehicle_series import hidden_vibration_note
+
+    metrics = {"cases": {"c": {"variants": {"v": {"rms": {"p0": 0.2}, "floor_acc_above_output_rms_m_s2": hidden},
+                                            "w": {"rms": {"p0": 0.2}, "floor_acc_above_output_rms_m_s2": 0.05}}}}}
+    note = hidden_vibration_note(metrics)
+    assert "c/v" in note and "c/w" not in note  # the report names the suspicious run only
+    assert hidden_vibration_note({"cases": {}}) == ""

@@ -28,6 +28,7 @@ from railflex.scenarios.identity import run_identity
 from railflex.scenarios.pipeline import check_engine
 from railflex.scenarios.registry import get_entry
 from railflex.scenarios.result import Result
+from railflex.scenarios.vehicle_series import hidden_vibration_note
 
 __all__ = ["resolve_config", "run_scenario", "default_out_dir"]
 
@@ -104,6 +105,9 @@ def run_scenario(
         if not isinstance(result, Result):
             raise ConfigError(f"scenario '{name}': run() returned {type(result).__name__}, expected Result")
         result = replace(result, metrics={**result.metrics, "run": {**run_identity(name, cfg), "engine": engine}})
+        warn = hidden_vibration_note(result.metrics)
+        if warn:
+            result = replace(result, notes=(result.notes + "\n\n" if result.notes else "") + warn)
         folder = None
         if out_dir is not None:
             from railflex.scenarios.results import write_results

@@ -8,6 +8,7 @@ Public names: :func:`vehicle_series`, :func:`floor_metrics`, :func:`vehicle_scen
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -17,7 +18,8 @@ from railflex.scenarios.result import FlexSurface, Scene, SceneBody, Series, var
 from railflex.scenarios.signals import weighted
 
 __all__ = ["vehicle_series", "floor_metrics", "case_metrics", "above_output_rms", "actuator_series", "static_strokes",
-           "vehicle_scene", "actuator_limits", "quat_to_rpy", "hidden_vibration", "HIDDEN_ACC_LIMIT_M_S2"]
+           "vehicle_scene", "actuator_limits", "quat_to_rpy", "hidden_vibration", "hidden_is_suspicious",
+           "hidden_vibration_note", "HIDDEN_ACC_LIMIT_M_S2"]
 
 #: m/s^2: floor vibration above the output rate's band (removed by the decimation) beyond this
 #: RMS, and beyond the largest RMS kept, is reported as a warning: a car-body floor does not
@@ -132,13 +134,36 @@ def above_output_rms(arrays, settle_index: int) -> float:
     return float(np.sqrt(max(float(removed.max()), 0.0)))
 
 
+def hidden_is_suspicious(hidden: float, kept: float) -> bool:
+    """Floor vibration removed by the decimation (``hidden``, m/s^2) beyond
+    :data:`HIDDEN_ACC_LIMIT_M_S2` and beyond the largest plain RMS kept (``kept``)."""
+    return hidden > HIDDEN_ACC_LIMIT_M_S2 and hidden > kept
+
+
+def hidden_vibration_note(metrics: Mapping) -> str:
+    """A line for a run's notes naming the case/variant runs whose
+    ``floor_acc_above_output_rms_m_s2`` is suspicious (:func:`hidden_is_suspicious`), or ""."""
+    bad = []
+    for case, c in (metrics.get("cases") or {}).items():
+        for variant, m in (c.get("variants") or {}).items():
+            hidden = m.get("floor_acc_above_output_rms_m_s2") if isinstance(m, dict) else None
+            kept = max((m.get("rms") or {}).values(), default=0.0) if isinstance(m, dict) else 0.0
+            if hidden is not None and hidden_is_suspicious(hidden, kept):
+                bad.append(f"{case}/{variant} {hidden:.3g} m/s^2 (kept at most {kept:.3g})")
+    if not bad:
+        return ""
+    return ("Warning: floor vibration above the output band, removed by the decimation "
+            "(``floor_acc_above_output_rms_m_s2``; a numerical artefact hidden from these results, check the "
+            "time step): " + ", ".join(bad) + ".")
+
+
 def hidden_vibration(arrays, settle_index: int, rms: dict) -> dict:
     """``{"floor_acc_above_output_rms_m_s2": ...}`` (:func:`above_output_rms`) for a run's metrics,
     with a RuntimeWarning when it exceeds :data:`HIDDEN_ACC_LIMIT_M_S2` and the largest plain
     RMS kept (``rms``: point -> m/s^2)."""
     hidden = above_output_rms(arrays, settle_index)
     kept = max(rms.values(), default=0.0)
-    if hidden > HIDDEN_ACC_LIMIT_M_S2 and hidden > kept:
+    if hidden_is_suspicious(hidden, kept):
         warnings.warn(f"floor acceleration above the output band: RMS {hidden:.3g} m/s^2 removed by the "
                       f"decimation, against at most {kept:.3g} m/s^2 kept -- a numerical artefact hidden "
                       f"from the results (check the time step)", RuntimeWarning, stacklevel=3)
