@@ -292,7 +292,7 @@ class RuntimeController:
             self._flags = np.zeros(3, np.int64)  # y_lp set, x_prev set, next pre-drawn noise row
             self._stuck = np.zeros((len(self.faults), na))
             self._stuck_set = np.zeros(len(self.faults), np.int64)
-            self._gate = np.ones(na)  # stroke-limit gate of the faulted commands
+            self._gate = np.ones(na)  # stroke-limit gate (stroke_gate) of the commands past the output low-pass
         self._x_bar[:] = 0.0
         if x0 is not None:
             self.x_bar = x0
