@@ -201,3 +201,23 @@ def test_viewer_needs_a_display_and_gif_renders_offscreen(beam, tmp_path, monkey
     else:
         assert out.stat().st_size > 0
     assert mujoco.get_mjcb_passive() is None
+
+
+def test_native_models_of_one_vehicle_share_a_template_but_not_their_arrays(beam):
+    """The recompiled model is reused while the vehicle's model is unchanged (a copy per native
+    model), and rebuilt when one of its arrays changed."""
+    v, trk, _ = beam
+    a = native_model(v, duration=0.5, track_input=trk)
+    b = native_model(v, duration=0.5, track_input=trk)
+    assert a.model is not b.model
+    a.model.dof_damping[0] += 1.0  # a copy: the other native model and the next one keep their own
+    assert b.model.dof_damping[0] == v.model.dof_damping[0]
+    c = native_model(v, duration=0.5, track_input=trk)
+    assert c.model.dof_damping[0] == v.model.dof_damping[0]
+    old = float(v.model.dof_damping[0])
+    try:
+        v.model.dof_damping[0] = old + 2.0  # the vehicle's own model changed: not the cached template
+        assert native_model(v, duration=0.5, track_input=trk).model.dof_damping[0] == old + 2.0
+    finally:
+        v.model.dof_damping[0] = old
+    assert native_model(v, duration=0.5, track_input=trk).model.dof_damping[0] == old

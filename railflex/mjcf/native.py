@@ -77,8 +77,11 @@ Public names: :class:`NativeModel`, :func:`native_model`, :func:`native_simulati
 from __future__ import annotations
 
 import contextlib
+import copy
 import functools
+import hashlib
 import threading
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -228,7 +231,41 @@ class NativeModel:
         return int(data.userdata[_H_FLAGS])
 
 
+_TEMPLATES: OrderedDict = OrderedDict()  # (id(model), nuserdata) -> (model, fingerprint, recompiled template)
+_TEMPLATES_LOCK = threading.Lock()
+_TEMPLATES_KEPT = 8
+
+
+def _fingerprint(model: mujoco.MjModel) -> bytes:
+    """A digest of the model's MJB bytes (every array and option)."""
+    buf = np.empty(mujoco.mj_sizeModel(model), np.uint8)
+    mujoco.mj_saveModel(model, None, buf)
+    return hashlib.blake2b(buf, digest_size=16).digest()
+
+
 def _recompiled(vehicle, nuserdata: int) -> mujoco.MjModel:
+    """``vehicle.model`` recompiled with the numeric field and ``nuserdata`` (:func:`_compile`),
+    or a copy of the one made before for the same model and size while the model's MJB bytes
+    are unchanged (a tuning loop builds a native model per evaluation: recompiling and checking
+    took 5 ms of each; the copy and the digest about 0.4 ms)."""
+    src = vehicle.model
+    key = (id(src), int(nuserdata))
+    fp = _fingerprint(src)
+    with _TEMPLATES_LOCK:
+        hit = _TEMPLATES.get(key)
+        if hit is not None and hit[0] is src and hit[1] == fp:
+            _TEMPLATES.move_to_end(key)
+            return copy.copy(hit[2])
+    model = _compile(vehicle, nuserdata)
+    with _TEMPLATES_LOCK:
+        _TEMPLATES[key] = (src, fp, copy.copy(model))
+        _TEMPLATES.move_to_end(key)
+        while len(_TEMPLATES) > _TEMPLATES_KEPT:
+            _TEMPLATES.popitem(last=False)
+    return model
+
+
+def _compile(vehicle, nuserdata: int) -> mujoco.MjModel:
     """``vehicle.model`` recompiled with the numeric field and ``nuserdata``; every array that
     railflex changes after compiling (damping shares, native-link spring lengths) is copied
     from ``vehicle.model``, and all others are checked equal."""
