@@ -5,6 +5,7 @@ split half implicit (joint damping) / half explicit (an applied force at the sta
 velocity), as the build splits the comfort-relevant modes."""
 
 import copy
+import dataclasses
 
 import mujoco
 import numpy as np
@@ -226,3 +227,28 @@ def test_physical_vehicle_unfolds_only_what_was_folded(beam_pair):
     np.testing.assert_array_equal(physical_vehicle(own).model.dof_armature[rigid], own.model.dof_armature[rigid])
     np.testing.assert_allclose(own.model.dof_armature[own.mode_dadr], v.model.dof_armature[v.mode_dadr]
                                - H * v.model.dof_damping[v.mode_dadr], rtol=1e-14)
+
+
+def test_physical_model_refuses_armature_changes_mujoco_would_ignore(beam_pair):
+    """MuJoCo keeps the mass of "simple" DOFs (a free body's) from compile time (dof_M0): a
+    runtime armature change there does nothing (checked on a one-joint model). The physical
+    model of a vehicle whose folded damping sits on such a DOF is refused, not silently wrong."""
+    x = ('<mujoco><option gravity="0 0 0"/><worldbody><body><joint type="slide" axis="0 1 0"/>'
+         '<geom size="0.1" mass="2"/></body></worldbody></mujoco>')
+    m = mujoco.MjModel.from_xml_string(x)
+    d = mujoco.MjData(m)
+    d.qfrc_applied[0] = 1.0
+    assert m.dof_simplenum[0] > 0
+    m.dof_armature[0] = 2.0
+    mujoco.mj_forward(m, d)
+    assert d.qacc[0] == pytest.approx(0.5)  # ignored: 1 N / 2 kg
+    mujoco.mj_setConst(m, d)
+    mujoco.mj_forward(m, d)
+    assert d.qacc[0] == pytest.approx(0.25)  # after mj_setConst: 1 N / (2 + 2) kg
+    on = beam_pair[True]
+    simple = np.flatnonzero(on.model.dof_simplenum > 0)
+    assert simple.size and on.damping_folded
+    bad = dataclasses.replace(on, model=copy.copy(on.model))
+    bad.model.dof_damping[simple[0]] = 10.0  # folded damping on a simple DOF: its removal would be ignored
+    with pytest.raises(ModelError, match="simple DOFs"):
+        physical_vehicle(bad)

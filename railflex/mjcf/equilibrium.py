@@ -82,11 +82,25 @@ def physical_vehicle(vehicle):
         out.model.dof_armature[:] = m.dof_armature - m.opt.timestep * m.dof_damping
         out.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
     if not vehicle.n_modes:
+        _check_armature_effective(m, out.model)
         return out
     # joint damping = the physical damping less the kernel's explicit share
     out.model.dof_damping[out.mode_dadr] = out.physical_mode_damping - out.explicit_mode_damping
     out.model.dof_armature[out.mode_dadr] = out.physical_mode_mass
+    _check_armature_effective(m, out.model)
     return out
+
+
+def _check_armature_effective(before: mujoco.MjModel, after: mujoco.MjModel) -> None:
+    """Refuse an armature change on a "simple" DOF (``dof_simplenum > 0``, e.g. a free body's):
+    MuJoCo (4.0) builds those DOFs' mass matrix from ``dof_M0``, fixed at compile time, so a
+    changed ``dof_armature`` would be ignored there without a word (measured: a slide joint's
+    acceleration did not change until ``mj_setConst``). The modal joints are not simple."""
+    changed = (after.dof_armature != before.dof_armature) & (before.dof_simplenum > 0)
+    if np.any(changed):
+        raise ModelError(f"physical model: the armature of DOFs {np.flatnonzero(changed).tolist()} would change, "
+                         "but MuJoCo keeps the mass of these simple DOFs from compile time (dof_M0): "
+                         "give them their armature in the spec")
 
 
 def state_jacobian(vehicle, qpos, qvel, aux, *, eps=1e-6, physical_damping=True, externals=(), presc=None):
