@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+from railflex.constants import STROKE_GATE_HZ
 from railflex.control.beams import clamped_beam_body
 from railflex.control.design import lq_observer, lqr_feedback, luenberger_observer, place_damping
 from railflex.actuators.piezo import PatchActuator, PatchSensor, PiezoPatch, StackActuator, StackSensor, elongation_row
@@ -47,6 +48,15 @@ def _stack_body():
     coords = body.coords.copy()
     coords[:, 2] = 0.01
     return replace(body, Phi=Phi, coords=coords)
+
+
+def _stack_rig():
+    """(body, actuators, damping feedback) of two stacks on :func:`_stack_body`, each with a
+    collocated elongation sensor (pole placement on the first two modes)."""
+    body = _stack_body()
+    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
+    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
+    return body, acts, place_damping(modal_state_space(body, acts, sens), [0, 1])
 
 
 def _tip(body, X):
@@ -108,11 +118,7 @@ def test_voltage_saturation_never_exceeded(lqr_design):
 
 
 def test_stroke_limit_blocks_further_extension():
-    body = _stack_body()
-    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
-    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
-    m = modal_state_space(body, acts, sens)
-    fb = place_damping(m, [0, 1])
+    body, acts, fb = _stack_rig()
     ctl = runtime_controller(body, fb, mode="ZRoB", lowpass_hz=None, highpass_hz=None)
     g = elongation_row(body, 5, 15)
     q = 2.0 * acts[0].max_stroke * g / (g @ g)  # s1 elongated by twice its free stroke
@@ -239,11 +245,7 @@ def test_stroke_limit_cut_decays_through_output_lowpass():
     stepping to 0 V. The step (e.g. 630 V -> 0 in one 1 ms period on carbody-alone) rang
     the stacks' own 420-476 Hz frequency response modes, whose stroke then crossed the limit
     every other period: a 500 Hz relay limit cycle that diverged the 600 s ZRmB run at 136 s."""
-    body = _stack_body()
-    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
-    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
-    m = modal_state_space(body, acts, sens)
-    fb = place_damping(m, [0, 1])
+    body, acts, fb = _stack_rig()
     ctl = runtime_controller(body, fb, mode="ZRoB", lowpass_hz=None, highpass_hz=None, output_lowpass_hz=25.0)
     g = elongation_row(body, 5, 15)
     unit = g / (g @ g)
@@ -270,11 +272,7 @@ def test_faulted_command_stroke_limit_is_a_gate_behind_the_output_lowpass():
     stroke the voltage falls by the low-pass factor per period, back inside it recovers the
     same way. A cut straight to 0 V set off a relay limit cycle on the car body's 420 Hz modes
     after metro-curve's fault 2 at 0.5 and 0.25 ms."""
-    body = _stack_body()
-    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
-    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
-    m = modal_state_space(body, acts, sens)
-    fb = place_damping(m, [0, 1])
+    body, acts, fb = _stack_rig()
     ctl = runtime_controller(body, fb, mode="ZRoB", lowpass_hz=None, highpass_hz=None, output_lowpass_hz=25.0,
                              faults=(step_fault([1, 0], force=1e3, t_start=0.0),))
     g = elongation_row(body, 5, 15)
@@ -296,13 +294,7 @@ def test_stroke_limit_without_output_lowpass_is_a_gate():
     """Without an output low-pass the stroke limit scales the command by a gate with the corner
     railflex.constants.STROKE_GATE_HZ: beyond the free stroke and pushing further the voltage
     falls by that factor per period (no step to 0 V); pulling back is not limited."""
-    from railflex.constants import STROKE_GATE_HZ
-
-    body = _stack_body()
-    acts = [StackActuator("s1", 5, 15), StackActuator("s2", 20, 30)]
-    sens = [StackSensor("g1", 5, 15, output="elongation"), StackSensor("g2", 20, 30, output="elongation")]
-    m = modal_state_space(body, acts, sens)
-    fb = place_damping(m, [0, 1])
+    body, acts, fb = _stack_rig()
     ctl = runtime_controller(body, fb, mode="ZRoB", lowpass_hz=None, highpass_hz=None)
     g = elongation_row(body, 5, 15)
     beyond = 1.1 * acts[0].max_stroke * g / (g @ g)

@@ -31,8 +31,10 @@ def rig():
     return dict(body=body, acts=acts, vehicle=vehicle, track=track)
 
 
-@pytest.mark.parametrize("saturation, gain", [("clip", 1e7), ("scale", 1e9)])
-def test_statespace_compiled_equals_python(rig, saturation, gain):
+def _compiled_and_python(rig, saturation, gain, max_stroke=None):
+    """((result, controller) Python, (result, controller) compiled) of one random dynamic
+    output feedback on the rig's vehicle (``max_stroke``: the stacks' free stroke instead of
+    theirs)."""
     rng = np.random.default_rng(1)
     n, ns, na = 6, 3, 3
     A = -np.diag(np.geomspace(5.0, 200.0, n)) + 3.0 * rng.standard_normal((n, n))
@@ -45,43 +47,41 @@ def test_statespace_compiled_equals_python(rig, saturation, gain):
     for compiled in (False, True):
         inner = statespace_controller(rig["body"], rig["acts"], A, By, Bu, C, np.zeros((na, ns)), dt=1e-3,
                                       saturation=saturation)
+        if max_stroke is not None:
+            inner.max_stroke[:] = max_stroke
         ctl = ZeroedController(inner, y0=v.sen_C @ q0, q0=q0)
         assert (ctl.compiled() is not None)
         res = Simulation(v, compiled_controller=compiled).run(1.0, controller=ctl, track_input=rig["track"],
                                                               record_every=2)
         out.append((res, inner))
-    (ra, ca), (rb, cb) = out
-    assert np.abs(ra.voltage).max() > 10.0  # the controller does act
-    for a, b in ((ra.voltage, rb.voltage), (ra.floor_acc, rb.floor_acc), (ca.x, cb.x), (ca.u_prev, cb.u_prev)):
+    return out
+
+
+def _assert_same(pair, *fields):
+    (ra, ca), (rb, cb) = pair
+    for a, b in [(ra.voltage, rb.voltage), (ra.floor_acc, rb.floor_acc)] + [(getattr(ca, f), getattr(cb, f))
+                                                                           for f in fields]:
         assert np.max(np.abs(a - b)) <= 1e-8 * max(np.max(np.abs(a)), 1e-300)
+
+
+@pytest.mark.parametrize("saturation, gain", [("clip", 1e7), ("scale", 1e9)])
+def test_statespace_compiled_equals_python(rig, saturation, gain):
+    pair = _compiled_and_python(rig, saturation, gain)
+    ra = pair[0][0]
+    assert np.abs(ra.voltage).max() > 10.0  # the controller does act
+    _assert_same(pair, "x", "u_prev")
     if saturation == "scale":
         assert np.isclose(np.abs(ra.voltage).max(), 1000.0)  # saturates at the stack limit
 
 
 def test_statespace_stroke_gate_compiled_equals_python(rig):
     """Strokes beyond a small free stroke: the stroke-limit gate (railflex.control.runtime.stroke_gate)
-    acts, compiled = Python, and no voltage is cut straight to 0 V."""
-    rng = np.random.default_rng(1)
-    n, ns, na = 6, 3, 3
-    A = -np.diag(np.geomspace(5.0, 200.0, n)) + 3.0 * rng.standard_normal((n, n))
-    By = 1e7 * rng.standard_normal((n, ns))
-    Bu = 0.1 * rng.standard_normal((n, na))
-    C = rng.standard_normal((na, n))
-    v = rig["vehicle"]
-    q0 = v.qpos0[v.mode_qadr]
-    out = []
-    for compiled in (False, True):
-        inner = statespace_controller(rig["body"], rig["acts"], A, By, Bu, C, np.zeros((na, ns)), dt=1e-3)
-        inner.max_stroke[:] = 2e-7
-        ctl = ZeroedController(inner, y0=v.sen_C @ q0, q0=q0)
-        res = Simulation(v, compiled_controller=compiled).run(1.0, controller=ctl, track_input=rig["track"],
-                                                              record_every=2)
-        out.append((res, inner))
-    (ra, ca), (rb, cb) = out
+    acts, compiled = Python."""
+    pair = _compiled_and_python(rig, "scale", 1e7, max_stroke=2e-7)
+    ra = pair[0][0]
     beyond = np.abs(ra.actuator_stroke) >= 2e-7
     assert beyond.mean() > 0.05 and np.abs(ra.voltage).max() > 10.0
-    for a, b in ((ra.voltage, rb.voltage), (ca.x, cb.x), (ca._gate, cb._gate)):
-        assert np.max(np.abs(a - b)) <= 1e-8 * max(np.max(np.abs(a)), 1e-300)
+    _assert_same(pair, "x", "_gate")
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ The semi-implicit Euler's velocities sit at the half steps, so the force of step
 the impulse over [t_n - h/2, t_n + h/2]; a voltage that switches at t_n must enter that step
 with the mean of its values before and after. Applying the new value alone (the loops before
 held_mean) put each change h/2 early: on this problem 2.8-14 % RMS error in the modal
-responses at 1 ms, against 0.04-0.4 % with the mean.
+responses at 1 ms, against 0.03-0.42 % with the mean.
 """
 
 import mujoco
@@ -15,6 +15,7 @@ import pytest
 import scipy.linalg as sla
 from scipy.signal import lsim
 
+from railflex.errors import InputError
 from railflex.mjcf.native import native_simulation, passive_callback
 from railflex.mjcf.simulate import Simulation
 from railflex.ride import track_state_space
@@ -89,7 +90,7 @@ def test_held_voltages_follow_the_exact_sampled_response(beam, period_steps):
     U = _voltages(n, len(vehicle.actuators))
     res = Simulation(vehicle).run(n * T, controller=_Sequence(U, T), record_every=1)
     err = _modal_errors(vehicle, ss, res.qpos, _exact_zoh(ss, U, T, period_steps))
-    # measured 0.04-0.4 % (1 ms holds); the new value alone gave 2.8-14 %
+    # measured 0.03-0.21 % (1-step holds), 0.04-0.42 % (2-step); the new value alone gave 2.8-14 %
     assert np.all(err < 6e-3), err
 
 
@@ -113,7 +114,7 @@ def test_sampled_continuous_forces_are_not_held(beam):
     n_x = ss.A.shape[0]
     _, _, X = lsim((ss.A, ss.B_ctrl, np.eye(n_x), np.zeros((n_x, len(fv)))), volts, tt)
     err = _modal_errors(vehicle, ss, res.qpos, X[:-1:10][:n])
-    assert np.all(err < 6e-3), err
+    assert np.all(err < 6e-3), err  # measured 0.07-0.22 %; the same forces held: 3.4-6.8 %
 
 
 def test_held_forces_equal_held_voltages(beam):
@@ -131,6 +132,8 @@ def test_held_forces_equal_held_voltages(beam):
     scale = np.abs(ref.modal_q - ref.modal_q[0]).max()  # the response (not the static deflection)
     np.testing.assert_allclose(held.modal_q, ref.modal_q, rtol=0, atol=1e-9 * scale)
     assert np.abs(sampled.modal_q - ref.modal_q).max() > 1e-2 * scale  # point samples: each change h/2 early
+    with pytest.raises(InputError, match="hold_forces"):
+        Simulation(vehicle).run(0.01, hold_forces=True)
 
 
 def test_native_step_holds_voltages_written_between_steps(beam):

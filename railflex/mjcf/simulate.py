@@ -306,6 +306,8 @@ class Simulation:
             self.reset()
         n_steps = int(round(duration / dt))
         n_act, n_sen, nm = len(v.actuators), len(v.sensors), v.n_modes
+        if hold_forces and actuator_forces is None:
+            raise InputError("hold_forces: expected together with actuator_forces (the forces to hold), got none")
         if (controller is not None or actuator_forces is not None) and n_act == 0:
             raise InputError("controller/actuator_forces: the vehicle has no actuators")
         if track_input is not None and v.n_prescribed == 0:
