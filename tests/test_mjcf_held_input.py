@@ -1,6 +1,7 @@
 """Held (zero-order-hold) actuator voltages in MuJoCo's semi-implicit Euler step
 (railflex.mjcf.kernel.held_mean) against the exact sampled-data response of the linearised
-vehicle (matrix exponential of [A B; 0 0]).
+vehicle (matrix exponential of [A B; 0 0]); the dampers' velocity at the step's time
+(railflex.mjcf.kernel.mid_velocity) against its exact response to a smooth track input.
 
 The semi-implicit Euler's velocities sit at the half steps, so the force of step n stands for
 the impulse over [t_n - h/2, t_n + h/2]; a voltage that switches at t_n must enter that step
@@ -136,9 +137,13 @@ def test_held_forces_equal_held_voltages(beam):
         Simulation(vehicle).run(0.01, hold_forces=True)
 
 
-def test_native_step_holds_voltages_written_between_steps(beam):
+@pytest.mark.parametrize("forward", [False, True])
+def test_native_step_holds_voltages_written_between_steps(beam, forward):
     """Voltages a user writes into the native model's data between steps are held from that
-    step on like a controller's (the reference loop with the same sequence, to 1e-9)."""
+    step on like a controller's (the reference loop with the same sequence, to 1e-9), also
+    when the host evaluates the model again at the same time (``mj_forward`` before each
+    ``mj_step``, as viewers and sensor readers do: 1e-4 off before the callback's view of
+    userdata covered its held blocks)."""
     vehicle, _ = beam
     h = float(vehicle.model.opt.timestep)
     U = _voltages(60, len(vehicle.actuators), seed=5)
@@ -151,8 +156,68 @@ def test_native_step_holds_voltages_written_between_steps(beam):
         for k in range(2 * len(U)):
             if k % 2 == 0:
                 nm.voltages(d)[:] = U[k // 2]
+            if forward:
+                mujoco.mj_forward(nm.model, d)
             qpos.append(d.qpos.copy())
             mujoco.mj_step(nm.model, d)
     qpos = np.array(qpos)
     scale = np.abs(ref.qpos[:, vehicle.mode_qadr]).max()
     np.testing.assert_allclose(qpos[:, vehicle.mode_qadr], ref.qpos[:, vehicle.mode_qadr], rtol=0, atol=1e-9 * scale)
+
+
+class _WheelsetLift:
+    """Kinematic track input: wheelset 1 (and half of it wheelset 2) lifted by a smooth
+    6 Hz sine that starts from rest, z(t) = A sin(w t) (1 - exp(-t / tau))^2, with z'."""
+
+    A, F, TAU = 2e-3, 6.0, 0.05
+
+    def __init__(self, n_wheelsets):
+        self.n = n_wheelsets
+
+    def z(self, t):
+        t = np.asarray(t, float)
+        s, w = 1.0 - np.exp(-t / self.TAU), 2 * np.pi * self.F
+        z = self.A * np.sin(w * t) * s ** 2
+        dz = self.A * (w * np.cos(w * t) * s ** 2 + np.sin(w * t) * 2 * s * np.exp(-t / self.TAU) / self.TAU)
+        return z, dz
+
+    def wheelset_motion(self, t, wheelset_x):
+        out = np.zeros((len(t), self.n, 6))
+        z, dz = self.z(t)
+        out[:, 0, 1], out[:, 0, 4] = z, dz
+        out[:, 1, 1], out[:, 1, 4] = 0.5 * z, 0.5 * dz
+        return out
+
+
+def test_dampers_take_the_velocity_at_the_step_time(beam):
+    """The bushings' and links' dampers take the velocity extrapolated to the step's time
+    (kernel.mid_velocity), not MuJoCo's velocity half a step before: the bogie and the car
+    body's first modes under a smooth track input at 1 ms against the exact response of the
+    linearised vehicle (lsim of its track input on a 40x finer grid). Measured: bogie bounce
+    0.091 %, first modes 0.053 % and 0.16 % relative RMS error (0.5 ms: 0.027, 0.023, 0.15 %:
+    second order down to the linearisation's own floor); with the half-step-old velocity
+    0.59 %, 0.62 %, 0.48 % (0.5 ms: 0.27, 0.31, 0.28 %: first order)."""
+    vehicle, ss = beam
+    m = vehicle.model
+    h = float(m.opt.timestep)
+    joint = m.body_jntadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "bogie_1")]
+    dof, qadr = m.jnt_dofadr[joint], m.jnt_qposadr[joint]
+    inp = _WheelsetLift(vehicle.n_prescribed)
+    T = 1.0
+    tt = np.linspace(0.0, T, 40001)
+    z, dz = inp.z(tt)
+    U = np.zeros((len(tt), ss.B_track.shape[1]))  # (y, z, roll, y', z', roll') per wheelset
+    U[:, 1], U[:, 4], U[:, 7], U[:, 10] = z, dz, 0.5 * z, 0.5 * dz
+    n_x = ss.A.shape[0]
+    _, _, X = lsim((ss.A, ss.B_track, np.eye(n_x), np.zeros((n_x, U.shape[1]))), U, tt)
+    n = int(round(T / h))
+    res = Simulation(vehicle).run(T, track_input=inp, record_every=1)
+    X = X[np.round(np.arange(n) * h / (tt[1] - tt[0])).astype(int)]
+
+    def rel(sim, ref):
+        return np.sqrt(np.mean((sim - ref) ** 2)) / np.sqrt(np.mean(ref ** 2))
+
+    bogie = rel(res.qpos[:n, qadr + 2] - vehicle.qpos0[qadr + 2], X[:, dof + 2])
+    modes = [rel(res.qpos[:n, vehicle.mode_qadr[k]] - vehicle.qpos0[vehicle.mode_qadr[k]], X[:, vehicle.mode_dadr[k]])
+             for k in range(2)]
+    assert bogie < 2e-3 and modes[0] < 2e-3 and modes[1] < 3e-3, (bogie, modes)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from railflex.errors import ModelError
-from railflex.track import WheelRailContact, default_contact_table, straight_track
+from railflex.track import ContactOptions, WheelRailContact, default_contact_table, straight_track
 from railflex.track.rig import WheelsetData, free_wheelset_rig, run, seated_pose
 
 WEIGHT = WheelsetData().mass_kg * 9.81
@@ -19,7 +19,11 @@ WEIGHT = WheelsetData().mass_kg * 9.81
 @pytest.fixture(scope="module")
 def setup():
     track = straight_track(150.0)
-    return track, WheelRailContact("wr", ["wheelset_1"], track, table=default_contact_table(), warn=False)
+    # the creep forces at MuJoCo's velocity (creep_step 'explicit'): the first step is then the
+    # initial state's accelerations alone, which statics sets to zero (the trapezoidal step adds
+    # the creep's response to the sideways start within the step, a vertical 3e-6 m/s at 3 mm)
+    return track, WheelRailContact("wr", ["wheelset_1"], track, table=default_contact_table(), warn=False,
+                                   settings=ContactOptions(creep_step="explicit"))
 
 
 @pytest.mark.parametrize("lateral_mm, yaw_mrad", [(3.0, 0.0), (3.0, 5.0), (6.0, 0.0), (0.0, 10.0), (-4.0, -5.0)])

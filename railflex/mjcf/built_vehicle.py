@@ -261,7 +261,7 @@ class Vehicle:
         out = np.zeros(self.n_kernel_outputs)
         presc = np.zeros((self.n_prescribed, 6)) if presc is None else np.asarray(presc, float)
         pforce = np.zeros((self.n_point_forces, 3)) if pforce is None else np.asarray(pforce, float)
-        kernel.compute_forces(self.tables, np.asarray(qpos, float), np.asarray(qvel, float),
+        kernel.compute_forces(self.tables, np.asarray(qpos, float), np.asarray(qvel, float), np.zeros(0),
                               np.asarray(aux, float), presc, pforce, qfrc, rate, out, self.work, 0.0)
         if self.piezo_kernel:
             u = np.zeros(len(self.actuators)) if ctrl is None else np.asarray(ctrl, float).reshape(len(self.actuators))

@@ -192,6 +192,77 @@ def point_states(qpos, qvel, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi, X, R
         PV[p, 2] += w0 * rw1 - w1 * rw0
 
 
+@numba.njit(cache=True, fastmath=True)
+def point_velocities(qvel, presc, tab, R, P, X, Vm, Wm, PVm, PWm):
+    """The bodies' and points' velocities Vm, Wm (nb, 3), PVm, PWm (np, 3) for the velocity
+    ``qvel`` at the pose of the last :func:`body_states` / :func:`point_states` (R, P, X):
+    the velocity part of those two, for a second velocity at the same pose."""
+    b_kind, b_dadr, b_presc = tab[0], tab[2], tab[3]
+    m_dadr, pt_body, pt_phi, pt_psi = tab[6], tab[7], tab[9], tab[10]
+    nm = m_dadr.shape[0]
+    for b in range(b_kind.shape[0]):
+        k = b_kind[b]
+        if k == 1:
+            d = b_dadr[b]
+            w0 = qvel[d + 3]
+            w1 = qvel[d + 4]
+            w2 = qvel[d + 5]
+            for i in range(3):
+                Vm[b, i] = qvel[d + i]
+                Wm[b, i] = R[b, i, 0] * w0 + R[b, i, 1] * w1 + R[b, i, 2] * w2
+        elif k == 0:
+            for i in range(3):
+                Vm[b, i] = 0.0
+                Wm[b, i] = 0.0
+        else:  # prescribed: the motion at the step's time, as body_states
+            p = b_presc[b]
+            Vm[b, 0] = 0.0
+            Vm[b, 1] = presc[p, 3]
+            Vm[b, 2] = presc[p, 4]
+            Wm[b, 0] = presc[p, 5]
+            Wm[b, 1] = 0.0
+            Wm[b, 2] = 0.0
+    for p in range(pt_body.shape[0]):
+        b = pt_body[p]
+        u0 = u1 = u2 = 0.0
+        d0 = d1 = d2 = 0.0
+        if b == 1:
+            for k in range(nm):
+                vk = qvel[m_dadr[k]]
+                u0 += pt_phi[p, 0, k] * vk
+                u1 += pt_phi[p, 1, k] * vk
+                u2 += pt_phi[p, 2, k] * vk
+                d0 += pt_psi[p, 0, k] * vk
+                d1 += pt_psi[p, 1, k] * vk
+                d2 += pt_psi[p, 2, k] * vk
+        for i in range(3):
+            PVm[p, i] = Vm[b, i] + R[b, i, 0] * u0 + R[b, i, 1] * u1 + R[b, i, 2] * u2
+            PWm[p, i] = Wm[b, i] + R[b, i, 0] * d0 + R[b, i, 1] * d1 + R[b, i, 2] * d2
+        rw0 = P[p, 0] - X[b, 0]
+        rw1 = P[p, 1] - X[b, 1]
+        rw2 = P[p, 2] - X[b, 2]
+        PVm[p, 0] += Wm[b, 1] * rw2 - Wm[b, 2] * rw1
+        PVm[p, 1] += Wm[b, 2] * rw0 - Wm[b, 0] * rw2
+        PVm[p, 2] += Wm[b, 0] * rw1 - Wm[b, 1] * rw0
+
+
+@numba.njit(cache=True, inline="always")
+def mid_velocity(qvel, qvel_before, out):
+    """``out = qvel + (qvel - qvel_before) / 2``: the velocity at the step's time t_n.
+
+    MuJoCo's semi-implicit Euler keeps its velocities at the half steps (:func:`held_mean`):
+    ``qvel`` is v(t_n - h/2), ``qvel_before`` the last step's, v(t_n - 3h/2). A damper force
+    c v evaluated with ``qvel`` lags by h/2, which for a spring-damper k, c at the angular
+    frequency w acts as a stiffness change c w^2 h / 2: at 1 ms the metro's primary dampers (6
+    kN s/m on 1.1 MN/m) at the car body's 9 Hz bending, 0.9 %, and metro-curve's floor Wk came
+    out 1.0 % above a 0.125 ms run (0.17 % with the primary dampers removed). The linear
+    extrapolation to t_n is second order; it is used by the plain dampers (bushings, links),
+    not by the series spring-dampers, whose exact update over the step takes the velocity of
+    its middle, which ``qvel`` is (``element_forces``)."""
+    for i in range(qvel.shape[0]):
+        out[i] = qvel[i] + 0.5 * (qvel[i] - qvel_before[i])
+
+
 @numba.njit(cache=True)
 def _frame(PR, p, E, Ra):
     for i in range(3):
@@ -200,11 +271,12 @@ def _frame(PR, p, E, Ra):
 
 
 @numba.njit(cache=True, fastmath=True)
-def element_forces(tab, P, PV, PR, PW, aux, FP, LP, aux_rate, out, h, S3, V3):
+def element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, S3, V3):
     """Forces of all built-in elements at the point states. FP/LP (np,3) world point forces
     and moments (accumulated), aux_rate (nse,) series-element state rates, out: recorded
     element outputs (bushing force on b in its frame (3 each), link tension, series force,
-    bump-stop force, anti-roll-bar link force)."""
+    bump-stop force, anti-roll-bar link force). The dampers of the bushings and links take the
+    point velocities PVm, PWm (:func:`mid_velocity`), the series elements PV, PW."""
     (b_kind, b_qadr, b_dadr, b_presc, b_nom, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi,
      bu_a, bu_b, bu_E, bu_k, bu_d, bu_kr, bu_dr, bu_F0, bu_d0,
      li_a, li_b, li_k, li_d, li_L0, li_F0,
@@ -225,9 +297,9 @@ def element_forces(tab, P, PV, PR, PW, aux, FP, LP, aux_rate, out, h, S3, V3):
         _frame(PR, a, bu_E[e], Ra)
         for i in range(3):
             dp[i] = P[b, i] - P[a, i]
-        _cross(PW[a], dp, tmp)
+        _cross(PWm[a], dp, tmp)
         for i in range(3):
-            dv[i] = PV[b, i] - PV[a, i] - tmp[i]
+            dv[i] = PVm[b, i] - PVm[a, i] - tmp[i]
         for j in range(3):
             d = Ra[0, j] * dp[0] + Ra[1, j] * dp[1] + Ra[2, j] * dp[2] - bu_d0[e, j]
             vel = Ra[0, j] * dv[0] + Ra[1, j] * dv[1] + Ra[2, j] * dv[2]
@@ -248,8 +320,8 @@ def element_forces(tab, P, PV, PR, PW, aux, FP, LP, aux_rate, out, h, S3, V3):
                 r21 = Ra[0, j2] * Rb[0, j1] + Ra[1, j2] * Rb[1, j1] + Ra[2, j2] * Rb[2, j1]
                 r12 = Ra[0, j1] * Rb[0, j2] + Ra[1, j1] * Rb[1, j2] + Ra[2, j1] * Rb[2, j2]
                 th = 0.5 * (r21 - r12)
-                wr = (Ra[0, j] * (PW[b, 0] - PW[a, 0]) + Ra[1, j] * (PW[b, 1] - PW[a, 1])
-                      + Ra[2, j] * (PW[b, 2] - PW[a, 2]))
+                wr = (Ra[0, j] * (PWm[b, 0] - PWm[a, 0]) + Ra[1, j] * (PWm[b, 1] - PWm[a, 1])
+                      + Ra[2, j] * (PWm[b, 2] - PWm[a, 2]))
                 m[j] = -(bu_kr[e, j] * th + bu_dr[e, j] * wr)
             for i in range(3):
                 Lw = Ra[i, 0] * m[0] + Ra[i, 1] * m[1] + Ra[i, 2] * m[2]
@@ -260,7 +332,7 @@ def element_forces(tab, P, PV, PR, PW, aux, FP, LP, aux_rate, out, h, S3, V3):
         b = li_b[e]
         for i in range(3):
             dp[i] = P[b, i] - P[a, i]
-            dv[i] = PV[b, i] - PV[a, i]
+            dv[i] = PVm[b, i] - PVm[a, i]
         L = np.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2)
         Ld = (dp[0] * dv[0] + dp[1] * dv[1] + dp[2] * dv[2]) / L
         T = li_F0[e] + li_k[e] * (L - li_L0[e]) + li_d[e] * Ld
@@ -391,24 +463,33 @@ def generalised_forces(tab, R, RL, FP, LP, qfrc):
 
 
 @numba.njit(cache=True)
-def compute_forces(tab, qpos, qvel, aux, presc, pforce, qfrc, aux_rate, out, work, h):
+def compute_forces(tab, qpos, qvel, vmid, aux, presc, pforce, qfrc, aux_rate, out, work, h):
     """Overwrite ``qfrc`` (nv,) with the built-in generalised forces at (qpos, qvel, aux).
 
     presc (n_presc, 6): prescribed body motions now; pforce (n_pf, 3): prescribed point
     forces (world, N) now; out: element outputs; work: tuple of scratch arrays from
     :func:`make_work`; h: 0 for the continuous right-hand side (aux_rate = state rates),
     else the time step (series elements return their end-of-step force in aux_rate).
+    ``vmid`` (nv,): the velocity of the plain dampers (bushings, links), in a time step the
+    :func:`mid_velocity`; empty: ``qvel`` (continuous-time evaluations).
     """
-    X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3 = work
+    X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, Vm, Wm, PVm, PWm = work
     body_states(qpos, qvel, presc, tab[0], tab[1], tab[2], tab[3], tab[4], X, R, V, W)
     point_states(qpos, qvel, tab[5], tab[6], tab[7], tab[8], tab[9], tab[10], X, R, V, W, RL, P, PV, PR, PW)
+    if vmid.shape[0] > 0:
+        point_velocities(vmid, presc, tab, R, P, X, Vm, Wm, PVm, PWm)
+    else:  # (loops: a slice copy would allocate against aliasing, which the exported plugin cannot)
+        for p in range(PV.shape[0]):
+            for i in range(3):
+                PVm[p, i] = PV[p, i]
+                PWm[p, i] = PW[p, i]
     FP[:, :] = 0.0
     LP[:, :] = 0.0
     pf_pt = tab[44]
     for j in range(pf_pt.shape[0]):
         for i in range(3):
             FP[pf_pt[j], i] += pforce[j, i]
-    element_forces(tab, P, PV, PR, PW, aux, FP, LP, aux_rate, out, h, S3, V3)
+    element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, S3, V3)
     qfrc[:] = 0.0
     generalised_forces(tab, R, RL, FP, LP, qfrc)
     # explicit share of the modal damping (the rest is MuJoCo joint damping, implicit)
@@ -458,7 +539,8 @@ def make_work(n_bodies: int, n_points: int):
     nb, npt = n_bodies, n_points
     return (np.zeros((nb, 3)), np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
             np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3, 3)),
-            np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((2, 3, 3)), np.zeros((8, 3)))
+            np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((2, 3, 3)), np.zeros((8, 3)),
+            np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)))
 
 
 @numba.njit(cache=True)
@@ -568,7 +650,7 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
          r_t, r_qpos, r_qvel, r_fpos, r_fvel, r_facc, r_el, r_volt, r_aforce, r_stroke, r_sens,
          ten_length, ten_velocity, nl_id, nl_k, nl_d, nl_Ls,
          kin_addr, ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext, piezo_on,
-         ctl_addr, ctl_every, ctl_k0, ctl_t0, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax, ctrl_before):
+         ctl_addr, ctl_every, ctl_k0, ctl_t0, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax, ctrl_before, qvel_before):
     """The compiled run loop: ``run_loop(mj_step_address(), m._address, d._address, n, dt,
     qpos, qvel, qacc, qfrc_applied, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate,
     rec_every, rec_i0, s0, t0, ctrl, ...)`` runs ``n`` steps; before each step it writes the
@@ -592,7 +674,9 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     writes ``clip(u, vmin, vmax)`` to ``ctrl`` (held until the next call). ``ctrl_before``
     (n_act,): the voltages held during the step before the first one (updated in place: after
     the loop, those of its last step); every step integrates :func:`held_mean` of the voltages
-    held before and from its start (in MuJoCo's ``ctrl`` for the step, for tendon motors). Runs
+    held before and from its start (in MuJoCo's ``ctrl`` for the step, for tendon motors).
+    ``qvel_before`` (nv,): the velocity of the step before the first one (updated in place: after
+    the loop, that of its last step); the plain dampers take :func:`mid_velocity`. Runs
     without the GIL: independent simulations can run in parallel threads."""
     # views without reference counts for the calls in the loop (railflex.compiled.bare)
     qpos, qvel, qacc, qfrc, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate = bare(
@@ -604,8 +688,9 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext = bare(
         (ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext))
     ctl_addr, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax = bare((ctl_addr, ctl_y, ctl_q, ctl_qd, ctl_u, vmin, vmax))
-    ctrl_before = bare(ctrl_before)
+    ctrl_before, qvel_before = bare((ctrl_before, qvel_before))
     ctrl_step = np.empty(ctrl.shape[0])  # the voltages the step integrates (held_mean)
+    vmid = np.empty(qvel.shape[0])  # the dampers' velocity (mid_velocity)
     m_qadr = tab[5]
     m_dadr = tab[6]
     nm = m_qadr.shape[0]
@@ -636,7 +721,8 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
                 if v > vmax[j]:
                     v = vmax[j]
                 ctrl[j] = v
-        compute_forces(tab, qpos, qvel, aux, presc_seq[s], pf_seq[s], qfrc, aux_rate, el_out, work, dt)
+        mid_velocity(qvel, qvel_before, vmid)
+        compute_forces(tab, qpos, qvel, vmid, aux, presc_seq[s], pf_seq[s], qfrc, aux_rate, el_out, work, dt)
         held_mean(ctrl_before, ctrl, ctrl_step)
         if piezo_on:
             piezo_forces(qpos, m_qadr, m_dadr, ctrl_step, act_G, act_fv, act_k, qfrc)
@@ -652,6 +738,8 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
         record = ((s0 + s) % rec_every == 0) and ri < nrec
         if record:
             record_state(ri, t0 + s * dt, qpos, qvel, r_t, r_qpos, r_qvel)
+        for i in range(qvel.shape[0]):
+            qvel_before[i] = qvel[i]
         _call_void_pp(step_addr, mp, dp)
         if not piezo_on:
             _swap(ctrl, ctrl_step)

@@ -124,7 +124,7 @@ MAGIC = 7.0e300 + 12345.0e285  # first value of the numeric: marks a railflex na
 (_NQ, _NV, _NBODY, _NSE, _NACT, _NS, _NM, _NB, _NPT, _NOUT, _NSTEPS, _NPRESC, _NPF, _CTL_FN, _CTL_CTX,
  _CTL_EVERY, _PIEZO, _NEXT, _OFF_TIME, _OFF_QPOS, _OFF_QVEL, _OFF_XPOS, _OFF_XMAT, _OFF_QFRC, _OFF_USER,
  _CTL_MAXCALLS, _U_AUX, _U_RATE, _U_CTRL, _U_QFRC, _U_OUT, _U_WORK, _U_CY, _U_CQ, _U_CQD, _U_CU,
- _U_CB, _N_IPAR) = range(38)
+ _U_CB, _U_VEL, _U_END, _N_IPAR) = range(40)
 # header of userdata: have_pending, t_pending, last controller step, controller calls, flags,
 # voltages set by reset_data (kept by the first evaluation: the user may write them before it)
 _H_PENDING, _H_TIME, _H_CTL_STEP, _H_CTL_CALLS, _H_FLAGS, _H_VOLT_SET = range(6)
@@ -148,6 +148,7 @@ class UserdataLayout:
     ctl_qd: int
     ctl_u: int
     ctl_held: int
+    vel_held: int
     size: int
 
 
@@ -155,7 +156,8 @@ def _layout(nv: int, n_series: int, n_act: int, n_out: int, nb: int, npt: int, n
     sizes = [("aux", n_series), ("rate", n_series), ("ctrl", n_act), ("qfrc", nv), ("out", n_out),
              ("work", sum(a.size for a in kernel.make_work(nb, npt))),  # carved in _callback_core
              ("ctl_y", n_s), ("ctl_q", nm), ("ctl_qd", nm), ("ctl_u", n_act),
-             ("ctl_held", 3 * n_act)]  # held before the step, in the last evaluation, the step's (held_mean)
+             ("ctl_held", 3 * n_act),  # held before the step, in the last evaluation, the step's (held_mean)
+             ("vel_held", 3 * nv)]  # qvel of the step before, of the last evaluation, the dampers' (mid_velocity)
     off, pos = {}, _HEADER
     for name, n in sizes:
         off[name] = pos
@@ -381,9 +383,9 @@ def native_model(vehicle, *, duration: float, force_elements: Sequence = (), tra
     ipar[_NEXT] = len(kernels)
     ipar[[_OFF_TIME, _OFF_QPOS, _OFF_QVEL, _OFF_XPOS, _OFF_XMAT, _OFF_QFRC, _OFF_USER]] = ((off.data_time,)
                                                                                        + off.data_ptr)
-    ipar[[_U_AUX, _U_RATE, _U_CTRL, _U_QFRC, _U_OUT, _U_WORK, _U_CY, _U_CQ, _U_CQD, _U_CU, _U_CB]] = (
-        lay.aux, lay.rate, lay.ctrl, lay.qfrc, lay.out, lay.work, lay.ctl_y, lay.ctl_q, lay.ctl_qd, lay.ctl_u,
-        lay.ctl_held)
+    ipar[[_U_AUX, _U_RATE, _U_CTRL, _U_QFRC, _U_OUT, _U_WORK, _U_CY, _U_CQ, _U_CQD, _U_CU, _U_CB, _U_VEL,
+          _U_END]] = (lay.aux, lay.rate, lay.ctrl, lay.qfrc, lay.out, lay.work, lay.ctl_y, lay.ctl_q, lay.ctl_qd,
+                      lay.ctl_u, lay.ctl_held, lay.vel_held, lay.size)
     fpar = np.array([dt])
     voltages0 = np.zeros(n_act) if actuator_voltages is None else np.asarray(actuator_voltages, float).reshape(n_act)
     arrays = [np.ascontiguousarray(t) for t in v.tables] + [
@@ -429,12 +431,18 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
     c_before = user[cb:cb + n_act]  # voltages held during the previous step
     c_last = user[cb + n_act:cb + 2 * n_act]  # those of the last evaluation (the user may write ctrl since)
     c_step = user[cb + 2 * n_act:cb + 3 * n_act]  # the ones this step integrates
+    vb = ipar[_U_VEL]
+    v_before = user[vb:vb + nv]  # qvel of the previous step
+    v_last = user[vb + nv:vb + 2 * nv]  # qvel of the last evaluation
+    v_mid = user[vb + 2 * nv:vb + 3 * nv]  # the dampers' velocity (kernel.mid_velocity)
     # series elements: commit the end-of-step states of the previous step, or start afresh
     if user[_H_PENDING] != 0.0 and t > user[_H_TIME]:
         for e in range(nse):
             aux[e] = rate[e]
         for j in range(n_act):
             c_before[j] = c_last[j]
+        for i in range(nv):
+            v_before[i] = v_last[i]
     elif user[_H_PENDING] == 0.0 or t < user[_H_TIME]:
         for e in range(nse):
             aux[e] = aux0[e]
@@ -442,6 +450,8 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
             if user[_H_VOLT_SET] == 0.0:  # a host reset the data (userdata zeroed): the initial voltages
                 ctrl[j] = volt0[j]
             c_before[j] = volt0[j]
+        for i in range(nv):  # no step before: the dampers take qvel
+            v_before[i] = qvel[i]
         user[_H_VOLT_SET] = 0.0
         user[_H_CTL_STEP] = -1.0
         user[_H_CTL_CALLS] = 0.0
@@ -480,7 +490,10 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
         else:
             user[_H_FLAGS] = float(int(user[_H_FLAGS]) | FLAG_CONTROLLER_EXHAUSTED)
         user[_H_CTL_STEP] = float(k)
-    kernel.compute_forces(tab, qpos, qvel, aux, presc[row], pf[row], qfrc, rate, out, work, dt)
+    kernel.mid_velocity(qvel, v_before, v_mid)
+    for i in range(nv):
+        v_last[i] = qvel[i]
+    kernel.compute_forces(tab, qpos, qvel, v_mid, aux, presc[row], pf[row], qfrc, rate, out, work, dt)
     if ipar[_PIEZO] != 0:
         kernel.held_mean(c_before, ctrl, c_step)
         kernel.piezo_forces(qpos, m_qadr, m_dadr, c_step, act_G, act_fv, act_k, qfrc)
@@ -528,7 +541,7 @@ def _callback_core(ctx_addr, d):
     qvel = numba.carray(address_f64(qvel_a), (nv,))
     qfrc_passive = numba.carray(address_f64(_word(d + ipar[_OFF_QFRC])), (nv,))
     w = user_a + 8 * ipar[_U_WORK]
-    user = numba.carray(address_f64(user_a), (ipar[_U_CU] + ipar[_NACT],))
+    user = numba.carray(address_f64(user_a), (ipar[_U_END],))
     # the scratch arrays of kernel.make_work, in its order, carved from userdata
     X, w = _take(w, nb, 3)
     R, w = _take3(w, nb)
@@ -543,7 +556,11 @@ def _callback_core(ctx_addr, d):
     LP, w = _take(w, npt, 3)
     S3, w = _take3(w, 2)
     V3, w = _take(w, 8, 3)
-    work = (X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3)
+    Vm, w = _take(w, nb, 3)
+    Wm, w = _take(w, nb, 3)
+    PVm, w = _take(w, npt, 3)
+    PWm, w = _take(w, npt, 3)
+    work = (X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, Vm, Wm, PVm, PWm)
     tab = (ctx_i64(ctx, 0, 1), ctx_i64(ctx, 1, 1), ctx_i64(ctx, 2, 1), ctx_i64(ctx, 3, 1), ctx_f64(ctx, 4, 2),
            ctx_i64(ctx, 5, 1), ctx_i64(ctx, 6, 1), ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 2), ctx_f64(ctx, 9, 3),
            ctx_f64(ctx, 10, 3), ctx_i64(ctx, 11, 1), ctx_i64(ctx, 12, 1), ctx_f64(ctx, 13, 3), ctx_f64(ctx, 14, 2),

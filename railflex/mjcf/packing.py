@@ -315,7 +315,7 @@ def pack_kernel(model: mujoco.MjModel, elements: Sequence, *, skip: frozenset[st
     # rest geometry (offsets at the nominal configuration) from the kernel's own kinematics
     n_series = len(groups[_SeriesTable].rows)
     n_out = sum(len(g.output_names()) for g in groups.values())
-    kernel.compute_forces(tables, model.qpos0.copy(), np.zeros(model.nv), np.zeros(n_series),
+    kernel.compute_forces(tables, model.qpos0.copy(), np.zeros(model.nv), np.zeros(0), np.zeros(n_series),
                           np.zeros((len(slots.prescribed), 6)), np.zeros((len(pf), 3)), np.zeros(model.nv),
                           np.zeros(n_series), np.zeros(n_out), work, 0.0)
     P, PR = work[5], work[7]

@@ -272,6 +272,7 @@ class Simulation:
         # actuator voltages (V): MuJoCo's ctrl for tendon motors, else the kernel's own array
         self._ctrl = np.zeros(len(v.actuators)) if v.piezo_kernel else self.data.ctrl
         self._ctrl_before = np.zeros(len(v.actuators))  # held during the last step (kernel.held_mean)
+        self._qvel_before = self.data.qvel.copy()  # the last step's velocity (kernel.mid_velocity); none: qvel
         mujoco.mj_forward(self.model, self.data)
         for el in self.force_elements:  # element states that follow the pose (e.g. contact arc length)
             if hasattr(el, "reset"):
@@ -430,7 +431,7 @@ class Simulation:
                                     d.ten_length, d.ten_velocity, v.nl_id, v.nl_k, v.nl_d, nl_Ls,
                                     kin_addr, ext_fn, ext_ctx, mj_addr, mj_dims, ext_oaddr, ext_olen, r_ext,
                                     piezo_on, ctl_addr, n_per, k_base, t_base, ctl_y, ctl_q, ctl_qd, ctl_u, vmin,
-                                    vmax, self._ctrl_before)
+                                    vmax, self._ctrl_before, self._qvel_before)
                             head = (step_addr, m._address, d._address)
                             state = (d.qpos, d.qvel, d.qacc, d.qfrc_applied, self.aux)
                         args = head + (n, dt) + state + (presc, pf) + fixed + (ri, s, t0) + tail
@@ -502,9 +503,12 @@ class Simulation:
         scratch = (np.empty((3, 3)), np.empty((8, 3)), np.empty(v.n_modes))  # kernel.record_outputs
         held = self._ctrl.copy()
         step_ctrl = np.empty_like(held)
+        vmid = np.empty(m.nv)
         for k in range(n):
             t = t0 + k * dt
-            kernel.compute_forces(v.tables, d.qpos, d.qvel, self.aux, presc[k], pf[k], qfrc, aux_rate, el_out, v.work, dt)
+            kernel.mid_velocity(d.qvel, self._qvel_before, vmid)
+            kernel.compute_forces(v.tables, d.qpos, d.qvel, vmid, self.aux, presc[k], pf[k], qfrc, aux_rate, el_out,
+                                  v.work, dt)
             kernel.held_mean(self._ctrl_before, self._ctrl, step_ctrl)
             held[:] = self._ctrl
             if v.piezo_kernel:
@@ -522,6 +526,7 @@ class Simulation:
                 for el in self.force_elements:
                     for name, val in el.outputs().items():
                         extra.setdefault(name, []).append(np.asarray(val, float).copy())
+            self._qvel_before[:] = d.qvel
             mujoco.mj_step(m, d)
             self._ctrl[:] = held
             self._ctrl_before[:] = held

@@ -89,8 +89,12 @@ at every step. Measured on rigid rails over 14 s against the explicit contact at
 Wk weighted RMS at the nine floor points, uncontrolled and observer): explicit 0.5 ms within
 0.76 %, explicit 1 ms 3.6 % (Y/Q) and 1.8 % (Wk); sub-stepped 1 ms within 0.89 %, 19x real
 time against 13-17.5x at the explicit 0.5 ms (controlled, ``railflex bench``; the contact's
-sub-steps are about half of a 1 ms step). The shipped step is 1 ms on the flexible track (within
-about 1 % of 0.125 ms, twice as fast as 0.5 ms). Fault 2's 25 kN step used to set off a limit
+sub-steps are about half of a 1 ms step). Those figures predate the trapezoidal creep step and
+the dampers' velocity at the step's time (:mod:`railflex.track.contact`, "Trapezoidal creep
+step"); with them the sub-stepped 1 ms on this seed (8.5 s) is within 1.0 % (Y/Q) and 0.21 %
+(Wk) of 0.125 ms, and the explicit 1 ms Wk within 0.13 % (its Y/Q still over 2 % off). The shipped step
+is 1 ms on the flexible track (4 seeds, 14 s, uncontrolled and observer, against 0.125 ms: Y/Q
+within 0.33 %, Wk within 0.34 %; before those two changes 0.75 % and 1.03 %). Fault 2's 25 kN step used to set off a limit
 cycle at 0.5 and 0.25 ms: the car body's 420-430 Hz modes overshot the stacks' free stroke, the
 stroke limit cut the faulted voltages to 0 V and back every controller period, and the floor
 rang at 500-1200 m/s^2 for the rest of the run (the output rate's decimation hid most of it: at
@@ -124,8 +128,8 @@ class MetroCurveConfig:
     fault_frequency_hz: float = param(10.0, gt=0.0, unit="Hz", doc="fault 1")
     fault2_time_s: float = param(8.89, ge=0.0, unit="s", doc="step of fault 2 (seed: time of max Y/Q)")
     timestep: float = param(1e-3, gt=0.0, le=1e-3, unit="s",
-                            doc="MuJoCo time step (1 ms: within about 1 % of 0.125 ms on the flexible track; "
-                                "0.5 ms within 0.5 % at twice the cost)")
+                            doc="MuJoCo time step (1 ms: Y/Q and Wk within 0.35 % of 0.125 ms on the flexible "
+                                "track, 4 track seeds)")
     output_rate_hz: float = param(500.0, ge=200.0, le=2000.0, unit="Hz", doc="at most 1 / (2 timestep)")
     exaggeration: float = param(100.0, gt=0.0)
     control: MetroControlConfig = param(MetroControlConfig())

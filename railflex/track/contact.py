@@ -91,6 +91,25 @@ right was 0.669 / 0.616 / 0.652 and of wheelset 3 right 0.614 / 0.495 / 0.516 at
 0.5 ms (Y/Q differences below about 10 % were not resolved; with the corrected contact the
 spread is 1.5 %, see above). Irregularities beyond their sampled range hold their end values.
 
+Trapezoidal creep step (``ContactOptions(creep_step="trapezoidal")``, the default): MuJoCo's
+semi-implicit Euler keeps its velocities at the half steps, so forces taken at its velocity u
+lag the step's time t_n by h/2 -- a first-order error, large for the creep forces, whose
+damping is stiff (a wheelset's spin: h c / I = 2.1 at 1 ms, at the edge of the explicit
+step's stability). The kernel takes the velocity-dependent forces (creep, normal damping) at
+the step's mean velocity u + dv / 2 instead, linearised with their Jacobian J = dF/du (6 x 6
+per wheelset; Polach's saturation by its tangent, including the normal force's share through
+the normal damping; FASTSIM and the strip method by their secant): it solves
+(M - h J / 2) dv = h (F_other + F) for the wheelset alone and adds J dv / 2 (M: the free
+wheelset's block of MuJoCo's mass matrix; F_other: railflex's other forces, gravity and the
+gyroscopic term, as the sub-stepped contact; in each sub-step with ``normal="substep"``). The
+outputs stay the forces at u. Measured: the Jacobian equals central differences of the
+kernel's forces within 4e-4 of its largest entry (tests/test_track_creep_step.py); a free
+wheelset's motion at 1 ms is twice as close to a 25 us run; on metro-curve (flexible track,
+4 seeds, 14 s, uncontrolled and observer) the largest Y/Q difference at 1 ms against 0.125 ms
+fell from 0.75 % to 0.33 %, and 0.125 ms itself moved by at most 0.06 %. Together with the
+suspension dampers' velocity at the step's time (:func:`railflex.mjcf.kernel.mid_velocity`)
+the floor Wk at 1 ms is within 0.34 % of 0.125 ms (1.03 % before).
+
 Sub-stepped contact (``ContactOptions(normal="substep")``): most of the dynamic wheel load is
 the wheelset's normal mode on the Hertz springs (180-210 Hz on the metro, excited by the
 0.1 m grid of the irregularities, 222 Hz at 22 m/s, and by the flange; on perfect rails in
@@ -205,7 +224,7 @@ import numpy as np
 
 from railflex.errors import InputError
 from railflex.track.contact_geometry import ContactTable
-from railflex.track.contact_kernel import SETT_RAIL_MOVING, _contact_kernel, _fastsim
+from railflex.track.contact_kernel import SETT_CREEP_THETA, SETT_RAIL_MOVING, _contact_kernel, _fastsim
 from railflex.track.strip_contact import creep_coefficients, strip_data
 
 __all__ = ["WHEEL_OUTPUTS", "ContactOptions", "TrackArrays", "track_arrays", "wheelset_contact",
@@ -250,6 +269,11 @@ class ContactOptions:
     rail_lateral_stiffness, rail_lateral_damping : the flexible track's lateral support of one
         rail under a wheel (N/m, N s/m)
     rail_vertical_stiffness, rail_vertical_damping : its vertical support (N/m, N s/m)
+    creep_step : how a time step (or each sub-step) takes the velocity-dependent forces (creep,
+        normal damping): "trapezoidal" (default) at its mean velocity, by a linearised implicit
+        step of each wheelset (see the module docstring, "Time step"; needs the step and the
+        wheelsets' inertia, as the sub-stepped contact); "explicit" at the velocity of its start
+        (MuJoCo's, half a step old)
     """
 
     friction: float = 0.36
@@ -268,6 +292,7 @@ class ContactOptions:
     rail_lateral_damping: float = 1.0e5
     rail_vertical_stiffness: float = 1.0e8
     rail_vertical_damping: float = 1.5e5
+    creep_step: str = "trapezoidal"
 
     def __post_init__(self):
         if not (0 <= self.friction < 2):
@@ -291,6 +316,9 @@ class ContactOptions:
         for name in ("rail_lateral_damping", "rail_vertical_damping"):
             if not getattr(self, name) >= 0:
                 raise InputError(f"ContactOptions.{name}: expected >= 0 N s/m, got {getattr(self, name)}")
+        if self.creep_step not in ("trapezoidal", "explicit"):
+            raise InputError(f"ContactOptions.creep_step: expected 'trapezoidal' or 'explicit', got "
+                             f"{self.creep_step!r}")
         if self.track == "flexible" and self.normal == "substep":
             raise InputError("ContactOptions.track: 'flexible' is not available with normal='substep' (the "
                              "flexible track's rail moves once per step); use normal='explicit'")
@@ -305,9 +333,16 @@ class ContactOptions:
                          {"hertz": 0.0, "strip": 1.0, "strip-uncorrected": 2.0}[self.method], theta, float(timestep),
                          float(gravity[0]), float(gravity[1]), float(gravity[2]),
                          1.0 if self.track == "flexible" else 0.0, self.rail_lateral_stiffness,
-                         self.rail_lateral_damping, self.rail_vertical_stiffness, self.rail_vertical_damping, 1.0])
-        assert v.size == SETT_RAIL_MOVING + 1  # the kernel's index of the last entry (rails moving in time)
+                         self.rail_lateral_damping, self.rail_vertical_stiffness, self.rail_vertical_damping, 1.0,
+                         0.5 if self.implicit_creep else 0.0])
+        assert v.size == SETT_CREEP_THETA + 1 and SETT_RAIL_MOVING == 19  # the kernel's indices
         return v
+
+    @property
+    def implicit_creep(self) -> bool:
+        """True when the kernel takes the velocity-dependent forces at the step's (or sub-step's)
+        mean velocity (``creep_step="trapezoidal"``)."""
+        return self.creep_step == "trapezoidal"
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,9 @@ HIDDEN_COLUMNS = _HID_RAIL + 14
 SETT_RAIL_MOVING = 19
 """Index in the kernel's settings (:meth:`railflex.track.contact.ContactOptions.vector`) of the
 flexible track's switch between rails moving in time (1) and deflected quasi-statically (0)."""
+SETT_CREEP_THETA = 20
+"""Index in the kernel's settings of the implicitness theta of the velocity-dependent contact
+forces in a time step (0: explicit; 0.5: trapezoidal, :func:`_contact_kernel_into`)."""
 FLAG_RAIL = 16
 """Flag bit: the flexible track's rail balance did not converge within the step's Newton steps."""
 N_FLAGS = 5
@@ -209,7 +212,7 @@ def _scratch_layout(tab, strips, nocol):
     o_sbuf = o_vals + tab.shape[3]
     o_sres = o_sbuf + max(strips.shape[3], 1)
     o_rail = o_sres + 6
-    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + 12
+    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + 12 + 84
 
 
 @numba.njit(cache=True)
@@ -280,7 +283,15 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     ns_buf = strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1
     sbuf = scratch[o_sbuf:o_sbuf + ns_buf]
     sres = scratch[o_sres:o_rail]
-    rail = scratch[o_rail:end]
+    rail = scratch[o_rail:o_rail + 12]
+    jac = scratch[o_rail + 12:o_rail + 48]
+    amat = scratch[o_rail + 48:o_rail + 84]
+    rhs = scratch[o_rail + 84:o_rail + 90]
+    dvel = scratch[o_rail + 90:end]
+    theta = 0.0
+    if sett.shape[0] > SETT_CREEP_THETA and hstep > 0.0 and wmass.shape[0] >= nw:
+        theta = sett[SETT_CREEP_THETA]
+    nojac = scratch[o_rail:o_rail]
     for iw in range(nw):
         rmode = 0
         if dyn:
@@ -303,8 +314,27 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
         if not substep:
             for k in range(9):
                 rot[k] = xmat[b, k]
+            implicit = theta > 0.0 and wmass[iw, 0] > 0.0
+            if implicit:
+                jac[:] = 0.0
             _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xpos[b], rot, u,
-                             s_state, iw, out, fe, nomass, work, vals, sbuf, sres, 3, rail, rmode)
+                             s_state, iw, out, fe, nomass, work, vals, sbuf, sres, 3, rail, rmode,
+                             jac if implicit else nojac)
+            if implicit:
+                # the velocity-dependent forces (creep, normal damping) at the velocity u + theta dv
+                # of the step instead of MuJoCo's u (the half step's before: semi-implicit Euler),
+                # linearised with their Jacobian J = dF/du: (M - theta h J) dv = h (F_o + F), and
+                # the correction theta J dv added (MuJoCo's step then moves the wheelset by this dv)
+                _other_forces(wmass[iw], u, qfrc, dof, sett, fo)
+                _implicit_matrix(wmass[iw], jac, theta * hstep, amat)
+                for i in range(6):
+                    rhs[i] = hstep * (fo[i] + fe[i])
+                if _solve6(amat, rhs, dvel):
+                    for i in range(6):
+                        c = 0.0
+                        for j in range(6):
+                            c += jac[6 * i + j] * dvel[j]
+                        fe[i] += theta * c
             for k in range(6):
                 qfrc[dof + k] += fe[k]
             if dyn:
@@ -329,15 +359,7 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
             dx[k] = 0.0
         # the wheelset's other generalised forces over the step: railflex's forces already in
         # qfrc, gravity and the gyroscopic term of MuJoCo's free-joint bias (omega x I omega)
-        i0 = wm[1] * u[3] + wm[2] * u[4] + wm[3] * u[5]
-        i1 = wm[4] * u[3] + wm[5] * u[4] + wm[6] * u[5]
-        i2 = wm[7] * u[3] + wm[8] * u[4] + wm[9] * u[5]
-        fo[0] = qfrc[dof] + m * sett[11]
-        fo[1] = qfrc[dof + 1] + m * sett[12]
-        fo[2] = qfrc[dof + 2] + m * sett[13]
-        fo[3] = qfrc[dof + 3] - (u[4] * i2 - u[5] * i1)
-        fo[4] = qfrc[dof + 4] - (u[5] * i0 - u[3] * i2)
-        fo[5] = qfrc[dof + 5] - (u[3] * i1 - u[4] * i0)
+        _other_forces(wm, u, qfrc, dof, sett, fo)
         ns = 1
         isub = 0
         flags = 0
@@ -351,8 +373,12 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
                     rot[3 * a + c] = (xmat[b, 3 * a] * rd[c] + xmat[b, 3 * a + 1] * rd[3 + c]
                                       + xmat[b, 3 * a + 2] * rd[6 + c])
             # the arc length: three Newton steps from the last step's, one from the last sub-step's
+            implicit = theta > 0.0 and wm[0] > 0.0
+            if implicit:
+                jac[:] = 0.0
             om2 = _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, pos, rot, v,
-                                   s_state, iw, out, fe, wm, work, vals, sbuf, sres, 3 if isub == 0 else 1, rail, 0)
+                                   s_state, iw, out, fe, wm, work, vals, sbuf, sres, 3 if isub == 0 else 1, rail, 0,
+                                   jac if implicit else nojac)
             if isub == 0:
                 ns = int(np.ceil(hstep * np.sqrt(om2) / wh))
                 if ns < 1:
@@ -365,14 +391,25 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
             hs = hstep / ns
             for r in range(2):
                 flags |= int(out[2 * iw + r, 11])
-            # symplectic Euler on the wheelset alone: M dv = hs (F_o + F_contact)
-            for k in range(3):
-                v[k] += hs * (fo[k] + fe[k]) / m
-            g3 = fo[3] + fe[3]
-            g4 = fo[4] + fe[4]
-            g5 = fo[5] + fe[5]
-            for a in range(3):
-                v[3 + a] += hs * (wm[10 + 3 * a] * g3 + wm[11 + 3 * a] * g4 + wm[12 + 3 * a] * g5)
+            # symplectic Euler on the wheelset alone: M dv = hs (F_o + F_contact), with the
+            # trapezoidal creep step (M - theta hs J) dv = hs (F_o + F_contact)
+            solved = False
+            if implicit:
+                _implicit_matrix(wm, jac, theta * hs, amat)
+                for k in range(6):
+                    rhs[k] = hs * (fo[k] + fe[k])
+                solved = _solve6(amat, rhs, dvel)
+            if solved:
+                for k in range(6):
+                    v[k] += dvel[k]
+            else:
+                for k in range(3):
+                    v[k] += hs * (fo[k] + fe[k]) / m
+                g3 = fo[3] + fe[3]
+                g4 = fo[4] + fe[4]
+                g5 = fo[5] + fe[5]
+                for a in range(3):
+                    v[3 + a] += hs * (wm[10 + 3 * a] * g3 + wm[11 + 3 * a] * g4 + wm[12 + 3 * a] * g5)
             for k in range(6):
                 dx[k] += hs * v[k]
             isub += 1
@@ -394,6 +431,111 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
             for k in range(nocol):
                 out[2 * iw + r, k] = ofirst[r * nocol + k]
             out[2 * iw + r, 11] = flags
+
+
+@numba.njit(cache=True)
+def _patch_jacobian(jac, R, rx, ry, rz, tw, ey0, ey1, ey2, en0, en1, en2, kx, ky, ksp, kn, s00, s01, s11, fxn, fyn):
+    """Adds one patch's velocity Jacobian of the generalised forces to ``jac`` (6x6 row-major,
+    with respect to MuJoCo's free-joint velocity: linear in the world, angular in the body frame
+    R, row-major). The patch at r = (rx, ry, rz) from the wheelset's centre, its frame t = ``tw``,
+    e_y, e_n; the linear laws f_x = kx v_p.t, f_y = ky v_p.e_y + ksp omega.e_n (v_p: the
+    material point's velocity, omega the world angular velocity), the normal damping kn v_p.e_n,
+    the saturation's Jacobian ((s00, s01), (s01, s11)) on (f_x, f_y) and the creep forces'
+    derivatives (fxn, fyn) with respect to the normal force."""
+    for j in range(6):
+        # the velocity of the material point and the world angular velocity for unit qv[j]
+        if j < 3:
+            vp0 = 1.0 if j == 0 else 0.0
+            vp1 = 1.0 if j == 1 else 0.0
+            vp2 = 1.0 if j == 2 else 0.0
+            w0 = 0.0
+            w1 = 0.0
+            w2 = 0.0
+        else:
+            k = j - 3
+            w0, w1, w2 = R[k], R[3 + k], R[6 + k]
+            vp0 = w1 * rz - w2 * ry
+            vp1 = w2 * rx - w0 * rz
+            vp2 = w0 * ry - w1 * rx
+        dfx = kx * (vp0 * tw[0] + vp1 * tw[1] + vp2 * tw[2])
+        dfy = ky * (vp0 * ey0 + vp1 * ey1 + vp2 * ey2) + ksp * (w0 * en0 + w1 * en1 + w2 * en2)
+        dfn = kn * (vp0 * en0 + vp1 * en1 + vp2 * en2)
+        gx = s00 * dfx + s01 * dfy + fxn * dfn
+        gy = s01 * dfx + s11 * dfy + fyn * dfn
+        f0 = gx * tw[0] + gy * ey0 + dfn * en0
+        f1 = gx * tw[1] + gy * ey1 + dfn * en1
+        f2 = gx * tw[2] + gy * ey2 + dfn * en2
+        t0 = ry * f2 - rz * f1
+        t1 = rz * f0 - rx * f2
+        t2 = rx * f1 - ry * f0
+        jac[j] += f0
+        jac[6 + j] += f1
+        jac[12 + j] += f2
+        jac[18 + j] += R[0] * t0 + R[3] * t1 + R[6] * t2
+        jac[24 + j] += R[1] * t0 + R[4] * t1 + R[7] * t2
+        jac[30 + j] += R[2] * t0 + R[5] * t1 + R[8] * t2
+
+
+@numba.njit(cache=True)
+def _other_forces(wm, u, qfrc, dof, sett, fo):
+    """A free wheelset's generalised forces other than the contact's into ``fo`` (6): railflex's
+    forces already in ``qfrc``, gravity (sett[11:14]) and the gyroscopic term omega x I omega
+    of MuJoCo's free-joint bias; ``wm``: mass, body-frame inertia (3x3) and its inverse, ``u``
+    the velocity."""
+    m = wm[0]
+    i0 = wm[1] * u[3] + wm[2] * u[4] + wm[3] * u[5]
+    i1 = wm[4] * u[3] + wm[5] * u[4] + wm[6] * u[5]
+    i2 = wm[7] * u[3] + wm[8] * u[4] + wm[9] * u[5]
+    fo[0] = qfrc[dof] + m * sett[11]
+    fo[1] = qfrc[dof + 1] + m * sett[12]
+    fo[2] = qfrc[dof + 2] + m * sett[13]
+    fo[3] = qfrc[dof + 3] - (u[4] * i2 - u[5] * i1)
+    fo[4] = qfrc[dof + 4] - (u[5] * i0 - u[3] * i2)
+    fo[5] = qfrc[dof + 5] - (u[3] * i1 - u[4] * i0)
+
+
+@numba.njit(cache=True)
+def _implicit_matrix(wm, jac, th, a):
+    """``a`` (6x6 row-major) = M - th J: a free wheelset's mass matrix (``wm``: mass, body-frame
+    inertia) less th times the velocity Jacobian ``jac`` of its contact forces."""
+    for i in range(6):
+        for j in range(6):
+            a[6 * i + j] = -th * jac[6 * i + j]
+    for i in range(3):
+        a[7 * i] += wm[0]
+        for j in range(3):
+            a[6 * (3 + i) + 3 + j] += wm[1 + 3 * i + j]
+
+
+@numba.njit(cache=True)
+def _solve6(a, b, x):
+    """x = A^-1 b for a 6x6 row-major A (overwritten) by Gaussian elimination with partial
+    pivoting; False (x untouched) if A is singular to working precision."""
+    for k in range(6):
+        x[k] = b[k]
+    for c in range(6):
+        p = c
+        for r in range(c + 1, 6):
+            if abs(a[6 * r + c]) > abs(a[6 * p + c]):
+                p = r
+        if not abs(a[6 * p + c]) > 1e-300:
+            return False
+        if p != c:
+            for j in range(6):
+                a[6 * c + j], a[6 * p + j] = a[6 * p + j], a[6 * c + j]
+            x[c], x[p] = x[p], x[c]
+        for r in range(c + 1, 6):
+            f = a[6 * r + c] / a[6 * c + c]
+            if f != 0.0:
+                for j in range(c, 6):
+                    a[6 * r + j] -= f * a[6 * c + j]
+                x[r] -= f * x[c]
+    for c in range(5, -1, -1):
+        acc = x[c]
+        for j in range(c + 1, 6):
+            acc -= a[6 * c + j] * x[j]
+        x[c] = acc / a[6 * c + c]
+    return True
 
 
 _MAXP = 4  # patches per wheelset: tread and flange of each wheel
@@ -429,7 +571,7 @@ def _rotvec(a, b, c, r):
 
 @numba.njit(cache=True)
 def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, sett, xp, R, qv, s_state, iw,
-                     out, fe, wm, work, vals, sbuf, sres, newton, rail, rmode):
+                     out, fe, wm, work, vals, sbuf, sres, newton, rail, rmode, jac):
     """One wheelset's contact forces at the pose (xp, R: position, row-major rotation) and
     velocity ``qv`` (MuJoCo's free-joint velocity: linear in the world, angular in the body
     frame): generalised forces into ``fe`` (6), outputs into rows 2 iw, 2 iw + 1 of ``out``;
@@ -439,7 +581,12 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     inertia) is given, else 0. ``rail`` (12), ``rmode``: the flexible track's rail state
     (:func:`_contact_kernel_into`): rmode 0 rigid rails; 1 the rails' displacements (left y, z,
     right y, z) at the last step in rail[0:4] and at the step before in rail[8:12], this step's
-    written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8]."""
+    written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8].
+    ``jac`` (36, or empty): the Jacobian of ``fe`` with respect to ``qv`` of the velocity-dependent
+    forces (creep, normal damping; row-major, added): Polach's saturation by its tangent, FASTSIM
+    and the strip method by their secant (the force's magnitude over the linear law's); the
+    creepages' dependence on the reference speed (of the order of the creepage) and the flexible
+    track's rail velocity are left out."""
     ky, cyd, kz, czd = sett[15], sett[16], sett[17], sett[18]
     hrail = sett[10]
     p0, dp, psi0, dpsi, pnom, roff, bd, r0, gmod = (tpar[0], tpar[1], tpar[2], tpar[3], tpar[4],
@@ -671,6 +818,12 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                 fx = -gab * vals[_C11] * xi_x
                 fy = -gab * (vals[_C22] * xi_y + np.sqrt(a * bb) * vals[_C23] * spin)
                 flin = np.sqrt(fx * fx + fy * fy)
+                fxl = fx
+                fyl = fy
+                s00 = 1.0  # the saturation's Jacobian d(fx, fy)/d(fx, fy)_linear (symmetric)
+                s01 = 0.0
+                s11 = 1.0
+                sxn = 0.0  # d(fx, fy)/dN = sxn (fx, fy)_linear (Polach: the normal force in the saturation)
                 fnorm = nforce
                 hidx = -1.0
                 half_width = bb
@@ -696,9 +849,26 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                     sc = fsat / flin
                     fx *= sc
                     fy *= sc
+                    if jac.shape[0] > 0:
+                        # F = sc(|F_lin|) F_lin: dF/dF_lin = sc I + (fsat' - sc) F_lin F_lin^T / |F_lin|^2
+                        ke = ka * eps
+                        dfs = 0.5 * (ka * (1.0 - ke * ke) / (1.0 + ke * ke) ** 2 + ks / (1.0 + (ks * eps) ** 2))
+                        q = (dfs - sc) / (flin * flin)
+                        s00 = sc + q * fxl * fxl
+                        s01 = q * fxl * fyl
+                        s11 = sc + q * fyl * fyl
+                        # fsat(N, eps(N)): dfsat/dN = fsat / N - 2 mu / pi g'(eps) eps, g' = 2 dfs
+                        sxn = (fsat / nforce - 4.0 * mu / np.pi * dfs * eps) / flin
                 elif sat > 0.5 and (nforce <= 0.0 or mu <= 0.0):  # includes FASTSIM with N = 0
                     fx = 0.0
                     fy = 0.0
+                if jac.shape[0] > 0 and (strip or sat > 1.5):
+                    sc = np.sqrt(fx * fx + fy * fy) / flin if flin > 0.0 else 0.0
+                    s00 = sc
+                    s11 = sc
+                elif jac.shape[0] > 0 and sat > 0.5 and (nforce <= 0.0 or mu <= 0.0):
+                    s00 = 0.0
+                    s11 = 0.0
                 f0 = fnorm * en0 + fx * tw[0] + fy * ey_0
                 f1 = fnorm * en1 + fx * tw[1] + fy * ey_1
                 f2 = fnorm * en2 + fx * tw[2] + fy * ey_2
@@ -713,6 +883,11 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                 tq0 += ry * f2 - rz * f1
                 tq1 += rz * f0 - rx * f2
                 tq2 += rx * f1 - ry * f0
+                if jac.shape[0] > 0:
+                    _patch_jacobian(jac, R, rx, ry, rz, tw, ey_0, ey_1, ey_2, en0, en1, en2,
+                                    -gab * vals[_C11] / vref, -gab * vals[_C22] / vref,
+                                    -gab * np.sqrt(a * bb) * vals[_C23] * sg / vref,
+                                    -dn * wv if nforce > 0.0 else 0.0, s00, s01, s11, sxn * fxl, sxn * fyl)
                 if wm.shape[0] > 0 and nforce > 0.0:
                     # the patch's normal frequency squared: dN/d(approach) = 1.5 CH sqrt(delta) over
                     # the wheelset's apparent mass along the normal at the contact point

@@ -28,6 +28,7 @@ from railflex.track.contact import WHEEL_OUTPUTS, ContactOptions, table_paramete
 from railflex.track.contact_kernel import (
     HIDDEN_COLUMNS,
     N_FLAGS,
+    SETT_CREEP_THETA,
     SETT_RAIL_MOVING,
     _contact_cfunc,
     _contact_kernel,
@@ -182,7 +183,10 @@ class WheelRailContact:
         omega x I omega)."""
         import mujoco
 
-        if self.settings.normal == "substep":
+        if self.settings.normal == "substep" or self.settings.implicit_creep:
+            what = ("the sub-stepped contact (ContactOptions(normal='substep'))" if self.settings.normal == "substep"
+                    else "the trapezoidal creep step (ContactOptions(creep_step='trapezoidal'))")
+            other = "normal='explicit'" if self.settings.normal == "substep" else "creep_step='explicit'"
             for k, ws in enumerate(self.wheelsets):
                 b = int(self._bids[k])
                 j = int(model.body_jntadr[b])
@@ -190,9 +194,9 @@ class WheelRailContact:
                 if (model.body_jntnum[b] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE
                         or np.any(model.body_parentid[1:] == b) or np.linalg.norm(model.body_ipos[b]) > 1e-12
                         or np.any(model.dof_damping[dof:dof + 6] != 0.0)):
-                    raise ModelError(f"WheelRailContact '{self.name}': wheelset '{ws}': the sub-stepped contact "
-                                     f"(ContactOptions(normal='substep')) needs a free body without children, its "
-                                     f"centre of mass at the body origin and no joint damping; use normal='explicit'")
+                    raise ModelError(f"WheelRailContact '{self.name}': wheelset '{ws}': {what} needs a free "
+                                     f"body without children, its centre of mass at the body origin and no joint "
+                                     f"damping; use {other}")
                 rq = np.empty(9)
                 mujoco.mju_quat2Mat(rq, model.body_iquat[b])
                 rq = rq.reshape(3, 3)
@@ -333,14 +337,14 @@ class WheelRailContact:
         step on the sub-stepped pose: for the continuous-time evaluations
         (:func:`railflex.mjcf.equilibrium.accelerations`: linearisation, static equilibrium).
         The sub-stepping's velocity state is left alone."""
-        theta, moving = self._sett[9], self._sett[SETT_RAIL_MOVING]
+        saved = self._sett[[9, SETT_RAIL_MOVING, SETT_CREEP_THETA]]
         self._sett[9] = 0.0
         self._sett[SETT_RAIL_MOVING] = 0.0  # flexible track: rails deflected quasi-statically
+        self._sett[SETT_CREEP_THETA] = 0.0  # the forces at the state's velocity
         try:
             yield self
         finally:
-            self._sett[9] = theta
-            self._sett[SETT_RAIL_MOVING] = moving
+            self._sett[[9, SETT_RAIL_MOVING, SETT_CREEP_THETA]] = saved
 
     def static_state(self, wheel_load_n: float) -> tuple[float, float]:
         """Height of the axle above the rail-top plane (m) and rolling radius (m) of a
