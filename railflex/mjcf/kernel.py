@@ -192,58 +192,72 @@ def point_states(qpos, qvel, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi, X, R
         PV[p, 2] += w0 * rw1 - w1 * rw0
 
 
+@numba.njit(cache=True, inline="always")
+def _damped_bushing(bu_d, bu_dr, e):
+    return (bu_d[e, 0] != 0.0 or bu_d[e, 1] != 0.0 or bu_d[e, 2] != 0.0 or bu_dr[e, 0] != 0.0
+            or bu_dr[e, 1] != 0.0 or bu_dr[e, 2] != 0.0)
+
+
 @numba.njit(cache=True, fastmath=True)
-def point_velocities(qvel, presc, tab, R, P, X, Vm, Wm, PVm, PWm):
-    """The bodies' and points' velocities Vm, Wm (nb, 3), PVm, PWm (np, 3) for the velocity
-    ``qvel`` at the pose of the last :func:`body_states` / :func:`point_states` (R, P, X):
-    the velocity part of those two, for a second velocity at the same pose."""
-    b_kind, b_dadr, b_presc = tab[0], tab[2], tab[3]
-    m_dadr, pt_body, pt_phi, pt_psi = tab[6], tab[7], tab[9], tab[10]
+def point_velocities(qvel, presc, tab, R, P, X, PVm, PWm):
+    """The points' velocities PVm, PWm (np, 3) for the velocity ``qvel`` at the pose of the last
+    :func:`body_states` / :func:`point_states` (R, P, X) -- the velocity part of those two, for
+    a second velocity at the same pose -- at the points of the damped bushings and links, the
+    elements that read them (``element_forces``); the other rows are left alone."""
+    b_kind, b_dadr, b_presc, m_dadr, pt_body, pt_phi, pt_psi = tab[0], tab[2], tab[3], tab[6], tab[7], tab[9], tab[10]
+    bu_a, bu_b, bu_d, bu_dr, li_a, li_b, li_d = tab[11], tab[12], tab[15], tab[17], tab[20], tab[21], tab[23]
+    nbu = bu_a.shape[0]
     nm = m_dadr.shape[0]
-    for b in range(b_kind.shape[0]):
+    for j in range(2 * (nbu + li_a.shape[0])):
+        e = j // 2
+        if e < nbu:
+            if not _damped_bushing(bu_d, bu_dr, e):
+                continue
+            p = bu_a[e] if j % 2 == 0 else bu_b[e]
+        else:
+            if li_d[e - nbu] == 0.0:
+                continue
+            p = li_a[e - nbu] if j % 2 == 0 else li_b[e - nbu]
+        b = pt_body[p]
         k = b_kind[b]
+        v0 = v1 = v2 = 0.0
+        w0 = w1 = w2 = 0.0
         if k == 1:
             d = b_dadr[b]
-            w0 = qvel[d + 3]
-            w1 = qvel[d + 4]
-            w2 = qvel[d + 5]
-            for i in range(3):
-                Vm[b, i] = qvel[d + i]
-                Wm[b, i] = R[b, i, 0] * w0 + R[b, i, 1] * w1 + R[b, i, 2] * w2
-        elif k == 0:
-            for i in range(3):
-                Vm[b, i] = 0.0
-                Wm[b, i] = 0.0
-        else:  # prescribed: the motion at the step's time, as body_states
-            p = b_presc[b]
-            Vm[b, 0] = 0.0
-            Vm[b, 1] = presc[p, 3]
-            Vm[b, 2] = presc[p, 4]
-            Wm[b, 0] = presc[p, 5]
-            Wm[b, 1] = 0.0
-            Wm[b, 2] = 0.0
-    for p in range(pt_body.shape[0]):
-        b = pt_body[p]
+            v0 = qvel[d]
+            v1 = qvel[d + 1]
+            v2 = qvel[d + 2]
+            o0 = qvel[d + 3]
+            o1 = qvel[d + 4]
+            o2 = qvel[d + 5]
+            w0 = R[b, 0, 0] * o0 + R[b, 0, 1] * o1 + R[b, 0, 2] * o2
+            w1 = R[b, 1, 0] * o0 + R[b, 1, 1] * o1 + R[b, 1, 2] * o2
+            w2 = R[b, 2, 0] * o0 + R[b, 2, 1] * o1 + R[b, 2, 2] * o2
+        elif k != 0:  # prescribed: the motion at the step's time, as body_states
+            q = b_presc[b]
+            v1 = presc[q, 3]
+            v2 = presc[q, 4]
+            w0 = presc[q, 5]
         u0 = u1 = u2 = 0.0
         d0 = d1 = d2 = 0.0
         if b == 1:
-            for k in range(nm):
-                vk = qvel[m_dadr[k]]
-                u0 += pt_phi[p, 0, k] * vk
-                u1 += pt_phi[p, 1, k] * vk
-                u2 += pt_phi[p, 2, k] * vk
-                d0 += pt_psi[p, 0, k] * vk
-                d1 += pt_psi[p, 1, k] * vk
-                d2 += pt_psi[p, 2, k] * vk
-        for i in range(3):
-            PVm[p, i] = Vm[b, i] + R[b, i, 0] * u0 + R[b, i, 1] * u1 + R[b, i, 2] * u2
-            PWm[p, i] = Wm[b, i] + R[b, i, 0] * d0 + R[b, i, 1] * d1 + R[b, i, 2] * d2
+            for m in range(nm):
+                vk = qvel[m_dadr[m]]
+                u0 += pt_phi[p, 0, m] * vk
+                u1 += pt_phi[p, 1, m] * vk
+                u2 += pt_phi[p, 2, m] * vk
+                d0 += pt_psi[p, 0, m] * vk
+                d1 += pt_psi[p, 1, m] * vk
+                d2 += pt_psi[p, 2, m] * vk
         rw0 = P[p, 0] - X[b, 0]
         rw1 = P[p, 1] - X[b, 1]
         rw2 = P[p, 2] - X[b, 2]
-        PVm[p, 0] += Wm[b, 1] * rw2 - Wm[b, 2] * rw1
-        PVm[p, 1] += Wm[b, 2] * rw0 - Wm[b, 0] * rw2
-        PVm[p, 2] += Wm[b, 0] * rw1 - Wm[b, 1] * rw0
+        PVm[p, 0] = v0 + R[b, 0, 0] * u0 + R[b, 0, 1] * u1 + R[b, 0, 2] * u2 + w1 * rw2 - w2 * rw1
+        PVm[p, 1] = v1 + R[b, 1, 0] * u0 + R[b, 1, 1] * u1 + R[b, 1, 2] * u2 + w2 * rw0 - w0 * rw2
+        PVm[p, 2] = v2 + R[b, 2, 0] * u0 + R[b, 2, 1] * u1 + R[b, 2, 2] * u2 + w0 * rw1 - w1 * rw0
+        PWm[p, 0] = w0 + R[b, 0, 0] * d0 + R[b, 0, 1] * d1 + R[b, 0, 2] * d2
+        PWm[p, 1] = w1 + R[b, 1, 0] * d0 + R[b, 1, 1] * d1 + R[b, 1, 2] * d2
+        PWm[p, 2] = w2 + R[b, 2, 0] * d0 + R[b, 2, 1] * d1 + R[b, 2, 2] * d2
 
 
 @numba.njit(cache=True, inline="always")
@@ -271,12 +285,13 @@ def _frame(PR, p, E, Ra):
 
 
 @numba.njit(cache=True, fastmath=True)
-def element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, S3, V3):
+def element_forces(tab, P, PV, PR, PW, PVm, PWm, mid, aux, FP, LP, aux_rate, out, h, S3, V3):
     """Forces of all built-in elements at the point states. FP/LP (np,3) world point forces
     and moments (accumulated), aux_rate (nse,) series-element state rates, out: recorded
     element outputs (bushing force on b in its frame (3 each), link tension, series force,
-    bump-stop force, anti-roll-bar link force). The dampers of the bushings and links take the
-    point velocities PVm, PWm (:func:`mid_velocity`), the series elements PV, PW."""
+    bump-stop force, anti-roll-bar link force). With ``mid`` the damped bushings and links take
+    the point velocities PVm, PWm (:func:`mid_velocity`, :func:`point_velocities`), everything
+    else PV, PW."""
     (b_kind, b_qadr, b_dadr, b_presc, b_nom, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi,
      bu_a, bu_b, bu_E, bu_k, bu_d, bu_kr, bu_dr, bu_F0, bu_d0,
      li_a, li_b, li_k, li_d, li_L0, li_F0,
@@ -297,9 +312,10 @@ def element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, 
         _frame(PR, a, bu_E[e], Ra)
         for i in range(3):
             dp[i] = P[b, i] - P[a, i]
-        _cross(PWm[a], dp, tmp)
+        Vq, Wq = (PVm, PWm) if mid and _damped_bushing(bu_d, bu_dr, e) else (PV, PW)
+        _cross(Wq[a], dp, tmp)
         for i in range(3):
-            dv[i] = PVm[b, i] - PVm[a, i] - tmp[i]
+            dv[i] = Vq[b, i] - Vq[a, i] - tmp[i]
         for j in range(3):
             d = Ra[0, j] * dp[0] + Ra[1, j] * dp[1] + Ra[2, j] * dp[2] - bu_d0[e, j]
             vel = Ra[0, j] * dv[0] + Ra[1, j] * dv[1] + Ra[2, j] * dv[2]
@@ -320,8 +336,8 @@ def element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, 
                 r21 = Ra[0, j2] * Rb[0, j1] + Ra[1, j2] * Rb[1, j1] + Ra[2, j2] * Rb[2, j1]
                 r12 = Ra[0, j1] * Rb[0, j2] + Ra[1, j1] * Rb[1, j2] + Ra[2, j1] * Rb[2, j2]
                 th = 0.5 * (r21 - r12)
-                wr = (Ra[0, j] * (PWm[b, 0] - PWm[a, 0]) + Ra[1, j] * (PWm[b, 1] - PWm[a, 1])
-                      + Ra[2, j] * (PWm[b, 2] - PWm[a, 2]))
+                wr = (Ra[0, j] * (Wq[b, 0] - Wq[a, 0]) + Ra[1, j] * (Wq[b, 1] - Wq[a, 1])
+                      + Ra[2, j] * (Wq[b, 2] - Wq[a, 2]))
                 m[j] = -(bu_kr[e, j] * th + bu_dr[e, j] * wr)
             for i in range(3):
                 Lw = Ra[i, 0] * m[0] + Ra[i, 1] * m[1] + Ra[i, 2] * m[2]
@@ -332,7 +348,7 @@ def element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, 
         b = li_b[e]
         for i in range(3):
             dp[i] = P[b, i] - P[a, i]
-            dv[i] = PVm[b, i] - PVm[a, i]
+            dv[i] = (PVm[b, i] - PVm[a, i]) if mid and li_d[e] != 0.0 else (PV[b, i] - PV[a, i])
         L = np.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2)
         Ld = (dp[0] * dv[0] + dp[1] * dv[1] + dp[2] * dv[2]) / L
         T = li_F0[e] + li_k[e] * (L - li_L0[e]) + li_d[e] * Ld
@@ -473,23 +489,19 @@ def compute_forces(tab, qpos, qvel, vmid, aux, presc, pforce, qfrc, aux_rate, ou
     ``vmid`` (nv,): the velocity of the plain dampers (bushings, links), in a time step the
     :func:`mid_velocity`; empty: ``qvel`` (continuous-time evaluations).
     """
-    X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, Vm, Wm, PVm, PWm = work
+    X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, PVm, PWm = work
     body_states(qpos, qvel, presc, tab[0], tab[1], tab[2], tab[3], tab[4], X, R, V, W)
     point_states(qpos, qvel, tab[5], tab[6], tab[7], tab[8], tab[9], tab[10], X, R, V, W, RL, P, PV, PR, PW)
-    if vmid.shape[0] > 0:
-        point_velocities(vmid, presc, tab, R, P, X, Vm, Wm, PVm, PWm)
-    else:  # (loops: a slice copy would allocate against aliasing, which the exported plugin cannot)
-        for p in range(PV.shape[0]):
-            for i in range(3):
-                PVm[p, i] = PV[p, i]
-                PWm[p, i] = PW[p, i]
+    mid = vmid.shape[0] > 0
+    if mid:
+        point_velocities(vmid, presc, tab, R, P, X, PVm, PWm)
     FP[:, :] = 0.0
     LP[:, :] = 0.0
     pf_pt = tab[44]
     for j in range(pf_pt.shape[0]):
         for i in range(3):
             FP[pf_pt[j], i] += pforce[j, i]
-    element_forces(tab, P, PV, PR, PW, PVm, PWm, aux, FP, LP, aux_rate, out, h, S3, V3)
+    element_forces(tab, P, PV, PR, PW, PVm, PWm, mid, aux, FP, LP, aux_rate, out, h, S3, V3)
     qfrc[:] = 0.0
     generalised_forces(tab, R, RL, FP, LP, qfrc)
     # explicit share of the modal damping (the rest is MuJoCo joint damping, implicit)
@@ -540,7 +552,7 @@ def make_work(n_bodies: int, n_points: int):
     return (np.zeros((nb, 3)), np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
             np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3, 3)),
             np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)), np.zeros((2, 3, 3)), np.zeros((8, 3)),
-            np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((npt, 3)), np.zeros((npt, 3)))
+            np.zeros((npt, 3)), np.zeros((npt, 3)))
 
 
 @numba.njit(cache=True)

@@ -556,11 +556,9 @@ def _callback_core(ctx_addr, d):
     LP, w = _take(w, npt, 3)
     S3, w = _take3(w, 2)
     V3, w = _take(w, 8, 3)
-    Vm, w = _take(w, nb, 3)
-    Wm, w = _take(w, nb, 3)
     PVm, w = _take(w, npt, 3)
     PWm, w = _take(w, npt, 3)
-    work = (X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, Vm, Wm, PVm, PWm)
+    work = (X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, PVm, PWm)
     tab = (ctx_i64(ctx, 0, 1), ctx_i64(ctx, 1, 1), ctx_i64(ctx, 2, 1), ctx_i64(ctx, 3, 1), ctx_f64(ctx, 4, 2),
            ctx_i64(ctx, 5, 1), ctx_i64(ctx, 6, 1), ctx_i64(ctx, 7, 1), ctx_f64(ctx, 8, 2), ctx_f64(ctx, 9, 3),
            ctx_f64(ctx, 10, 3), ctx_i64(ctx, 11, 1), ctx_i64(ctx, 12, 1), ctx_f64(ctx, 13, 3), ctx_f64(ctx, 14, 2),
