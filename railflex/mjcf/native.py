@@ -31,18 +31,20 @@ Where things live:
   addresses of the element kernels and the controller. The model finds them through its
   numeric field ``railflex_native`` = (magic, address of the context table);
 - per ``MjData`` (``userdata``, ``nuserdata`` = :attr:`NativeModel.layout` size): the series
-  spring-dampers' states, the held voltages, the controller bookkeeping and all scratch
-  arrays. Built-in forces are therefore thread-safe: many ``MjData`` of one model can step
+  spring-dampers' states, the held voltages, the last step's velocity (the dampers' mid-step
+  velocity, :func:`railflex.mjcf.kernel.mid_velocity`), the controller bookkeeping and all
+  scratch arrays. Built-in forces are therefore thread-safe: many ``MjData`` of one model can step
   in parallel threads (``mujoco.rollout``);
 - per force element / controller (their own state arrays, as in the reference loop): the
   wheel-rail contact's arc lengths and outputs, the controller's filter/observer states.
   A model with contact or controller must be stepped by one ``MjData`` at a time; batches
   use one :class:`NativeModel` per run (:func:`railflex.mjcf.native_batch.rollout_batch`).
 
-Series elements commit their end-of-step state when the callback next sees a later time (a
-repeated evaluation at the same time, e.g. ``mj_forward`` then ``mj_step``, recomputes
-from the same state); time going backwards, or fresh ``userdata`` (``mj_resetData``), starts
-from the vehicle's ``aux0``.
+Series elements commit their end-of-step state, and the held voltages and the velocity their
+values of the last step, when the callback next sees a later time (a repeated evaluation at
+the same time, e.g. ``mj_forward`` then ``mj_step``, recomputes from the same state); time
+going backwards, or fresh ``userdata`` (``mj_resetData``), starts from the vehicle's ``aux0``
+(and the dampers from ``qvel``).
 
 Why a callback in this process (and the engine plugin for model files): the callback reuses
 the numba kernels of the
