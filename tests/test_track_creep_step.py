@@ -58,9 +58,9 @@ def test_velocity_jacobian_equals_central_differences(track, slip, lateral_veloc
     data.qvel[1] += lateral_velocity
     mujoco.mj_kinematics(rig.model, data)
     u = data.qvel[:6].copy()
-    jac = np.zeros(36)
+    jac = np.zeros(72)  # the Jacobian, then the kernel's scratch
     _forces(contact, data, u, jac)
-    jac = jac.reshape(6, 6)
+    jac = jac[:36].reshape(6, 6)
     fd = np.zeros((6, 6))
     for j in range(6):
         e = np.zeros(6)

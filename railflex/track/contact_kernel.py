@@ -212,7 +212,7 @@ def _scratch_layout(tab, strips, nocol):
     o_sbuf = o_vals + tab.shape[3]
     o_sres = o_sbuf + max(strips.shape[3], 1)
     o_rail = o_sres + 6
-    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + 12 + 84
+    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + 12 + 120
 
 
 @numba.njit(cache=True)
@@ -284,10 +284,10 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     sbuf = scratch[o_sbuf:o_sbuf + ns_buf]
     sres = scratch[o_sres:o_rail]
     rail = scratch[o_rail:o_rail + 12]
-    jac = scratch[o_rail + 12:o_rail + 48]
-    amat = scratch[o_rail + 48:o_rail + 84]
-    rhs = scratch[o_rail + 84:o_rail + 90]
-    dvel = scratch[o_rail + 90:end]
+    jac = scratch[o_rail + 12:o_rail + 84]  # the Jacobian (36) and _patch_jacobian's scratch (36)
+    amat = scratch[o_rail + 84:o_rail + 120]
+    rhs = scratch[o_rail + 120:o_rail + 126]
+    dvel = scratch[o_rail + 126:end]
     theta = 0.0
     if sett.shape[0] > SETT_CREEP_THETA and hstep > 0.0 and wmass.shape[0] >= nw:
         theta = sett[SETT_CREEP_THETA]
@@ -433,47 +433,53 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
             out[2 * iw + r, 11] = flags
 
 
+@numba.njit(cache=True, inline="always")
+def _gen_vec(R, rx, ry, rz, f0, f1, f2, h0, h1, h2, out, o):
+    """out[o:o+6] = (f, R^T (r x f + h)): a world force f at r (and a moment h) as generalised
+    forces of a free joint (linear world, angular body); equally the row that maps MuJoCo's
+    velocity to f . v_p + h . omega (v_p the point's velocity, omega the world angular velocity)."""
+    t0 = ry * f2 - rz * f1 + h0
+    t1 = rz * f0 - rx * f2 + h1
+    t2 = rx * f1 - ry * f0 + h2
+    out[o] = f0
+    out[o + 1] = f1
+    out[o + 2] = f2
+    out[o + 3] = R[0] * t0 + R[3] * t1 + R[6] * t2
+    out[o + 4] = R[1] * t0 + R[4] * t1 + R[7] * t2
+    out[o + 5] = R[2] * t0 + R[5] * t1 + R[8] * t2
+
+
 @numba.njit(cache=True)
-def _patch_jacobian(jac, R, rx, ry, rz, tw, ey0, ey1, ey2, en0, en1, en2, kx, ky, ksp, kn, s00, s01, s11, fxn, fyn):
+def _patch_jacobian(jac, R, rx, ry, rz, tw, ey0, ey1, ey2, en0, en1, en2, kx, ky, ksp, kn, s00, s01, s11, fxn, fyn,
+                    g):
     """Adds one patch's velocity Jacobian of the generalised forces to ``jac`` (6x6 row-major,
     with respect to MuJoCo's free-joint velocity: linear in the world, angular in the body frame
     R, row-major). The patch at r = (rx, ry, rz) from the wheelset's centre, its frame t = ``tw``,
     e_y, e_n; the linear laws f_x = kx v_p.t, f_y = ky v_p.e_y + ksp omega.e_n (v_p: the
     material point's velocity, omega the world angular velocity), the normal damping kn v_p.e_n,
     the saturation's Jacobian ((s00, s01), (s01, s11)) on (f_x, f_y) and the creep forces'
-    derivatives (fxn, fyn) with respect to the normal force."""
-    for j in range(6):
-        # the velocity of the material point and the world angular velocity for unit qv[j]
-        if j < 3:
-            vp0 = 1.0 if j == 0 else 0.0
-            vp1 = 1.0 if j == 1 else 0.0
-            vp2 = 1.0 if j == 2 else 0.0
-            w0 = 0.0
-            w1 = 0.0
-            w2 = 0.0
-        else:
-            k = j - 3
-            w0, w1, w2 = R[k], R[3 + k], R[6 + k]
-            vp0 = w1 * rz - w2 * ry
-            vp1 = w2 * rx - w0 * rz
-            vp2 = w0 * ry - w1 * rx
-        dfx = kx * (vp0 * tw[0] + vp1 * tw[1] + vp2 * tw[2])
-        dfy = ky * (vp0 * ey0 + vp1 * ey1 + vp2 * ey2) + ksp * (w0 * en0 + w1 * en1 + w2 * en2)
-        dfn = kn * (vp0 * en0 + vp1 * en1 + vp2 * en2)
-        gx = s00 * dfx + s01 * dfy + fxn * dfn
-        gy = s01 * dfx + s11 * dfy + fyn * dfn
-        f0 = gx * tw[0] + gy * ey0 + dfn * en0
-        f1 = gx * tw[1] + gy * ey1 + dfn * en1
-        f2 = gx * tw[2] + gy * ey2 + dfn * en2
-        t0 = ry * f2 - rz * f1
-        t1 = rz * f0 - rx * f2
-        t2 = rx * f1 - ry * f0
-        jac[j] += f0
-        jac[6 + j] += f1
-        jac[12 + j] += f2
-        jac[18 + j] += R[0] * t0 + R[3] * t1 + R[6] * t2
-        jac[24 + j] += R[1] * t0 + R[4] * t1 + R[7] * t2
-        jac[30 + j] += R[2] * t0 + R[5] * t1 + R[8] * t2
+    derivatives (fxn, fyn) with respect to the normal force. The Jacobian is the sum over the
+    three force directions d of (generalised force of a unit force along d) x (the row of d's
+    force rate): three outer products. ``g`` (36): scratch."""
+    t0, t1, t2 = tw[0], tw[1], tw[2]
+    # the rows: the force rates along t, e_y, e_n per unit v_p (3) and omega (3)
+    _gen_vec(R, rx, ry, rz, s00 * kx * t0 + s01 * ky * ey0 + fxn * kn * en0,
+             s00 * kx * t1 + s01 * ky * ey1 + fxn * kn * en1, s00 * kx * t2 + s01 * ky * ey2 + fxn * kn * en2,
+             s01 * ksp * en0, s01 * ksp * en1, s01 * ksp * en2, g, 0)
+    _gen_vec(R, rx, ry, rz, s01 * kx * t0 + s11 * ky * ey0 + fyn * kn * en0,
+             s01 * kx * t1 + s11 * ky * ey1 + fyn * kn * en1, s01 * kx * t2 + s11 * ky * ey2 + fyn * kn * en2,
+             s11 * ksp * en0, s11 * ksp * en1, s11 * ksp * en2, g, 6)
+    _gen_vec(R, rx, ry, rz, kn * en0, kn * en1, kn * en2, 0.0, 0.0, 0.0, g, 12)
+    # the columns: the generalised forces of unit forces along t, e_y, e_n
+    _gen_vec(R, rx, ry, rz, t0, t1, t2, 0.0, 0.0, 0.0, g, 18)
+    _gen_vec(R, rx, ry, rz, ey0, ey1, ey2, 0.0, 0.0, 0.0, g, 24)
+    _gen_vec(R, rx, ry, rz, en0, en1, en2, 0.0, 0.0, 0.0, g, 30)
+    for i in range(6):
+        a0 = g[18 + i]
+        a1 = g[24 + i]
+        a2 = g[30 + i]
+        for j in range(6):
+            jac[6 * i + j] += a0 * g[j] + a1 * g[6 + j] + a2 * g[12 + j]
 
 
 @numba.njit(cache=True)
@@ -582,8 +588,8 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     (:func:`_contact_kernel_into`): rmode 0 rigid rails; 1 the rails' displacements (left y, z,
     right y, z) at the last step in rail[0:4] and at the step before in rail[8:12], this step's
     written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8].
-    ``jac`` (36, or empty): the Jacobian of ``fe`` with respect to ``qv`` of the velocity-dependent
-    forces (creep, normal damping; row-major, added): Polach's saturation by its tangent, FASTSIM
+    ``jac`` (72, or empty): in its first 36 the Jacobian of ``fe`` with respect to ``qv`` of the
+    velocity-dependent forces (creep, normal damping; row-major, added; the rest is scratch): Polach's saturation by its tangent, FASTSIM
     and the strip method by their secant (the force's magnitude over the linear law's); the
     creepages' dependence on the reference speed (of the order of the creepage) and the flexible
     track's rail velocity are left out."""
@@ -887,7 +893,8 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                     _patch_jacobian(jac, R, rx, ry, rz, tw, ey_0, ey_1, ey_2, en0, en1, en2,
                                     -gab * vals[_C11] / vref, -gab * vals[_C22] / vref,
                                     -gab * np.sqrt(a * bb) * vals[_C23] * sg / vref,
-                                    -dn * wv if nforce > 0.0 else 0.0, s00, s01, s11, sxn * fxl, sxn * fyl)
+                                    -dn * wv if nforce > 0.0 else 0.0, s00, s01, s11, sxn * fxl, sxn * fyl,
+                                    jac[36:72])
                 if wm.shape[0] > 0 and nforce > 0.0:
                     # the patch's normal frequency squared: dN/d(approach) = 1.5 CH sqrt(delta) over
                     # the wheelset's apparent mass along the normal at the contact point
