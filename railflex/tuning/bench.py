@@ -16,8 +16,9 @@
   metro-curve's step, 1 ms since its flexible track, 0.5 ms before)
   (:func:`metro_contact_rtf`; :mod:`railflex.track.contact`, "Flexible track");
   ``details["metro_vehicle_rigid"]``: the former set-up, rigid rails at 0.5 ms, side by side
-  (the shipped one is within Y/Q 0.76 %, Wk 1.03 % of the 0.125 ms metrics over four track
-  seeds, tests/test_track_substep.py). Measured on rigid
+  (the shipped one is within Y/Q 0.33 %, Wk 0.34 % of the 0.125 ms metrics over four track
+  seeds, tests/test_track_substep.py; 0.76 % and 1.03 % before the trapezoidal creep step and
+  the dampers' mid-step velocity). Measured on rigid
   rails (the sub-stepped contact at 1 ms): 19.1-19.2x (52 us per 1 ms step) against 13.0-17.5x
   (29-38 us per 0.5 ms step); the flexible track's rails cost a 0.5 ms step 6 us more (native,
   side by side: 19.3x against 25.6x), at 1 ms about what the sub-steps cost (25.6x, 25.2x).
@@ -72,6 +73,10 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   metro on the contact at 0.5 ms 24-32x native (15.6-19.6 us: MuJoCo 7.3-8.3, forces
   7.8-11.1) vs 20-25x reference; at 1 ms sub-stepped (then ``metro_contact_1ms``) 22-24x (forces
   32-34 us: 18 contact evaluations per step); ``metro_vehicle_kinematic`` 45-60x (both engines).
+  The trapezoidal creep step (:mod:`railflex.track.contact`) and the dampers' mid-step velocity
+  (:func:`railflex.mjcf.kernel.mid_velocity`) cost, native, best of 4-5 runs side by side with
+  the code before them: beam 8.35 -> 9.05 us per step (110x), metro on the contact at 1 ms
+  19.8 -> 21.8 us (46x).
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
   cost per step in the batch vs one run, and the load average). Measured 0.91-0.99 at load
