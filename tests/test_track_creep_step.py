@@ -12,7 +12,12 @@ import numpy as np
 import pytest
 
 from railflex.errors import InputError, ModelError
-from railflex.track import ContactOptions, WheelRailContact, default_contact_table, straight_track
+from railflex.track import (
+    ContactOptions,
+    WheelRailContact,
+    default_contact_table,
+    straight_track,
+)
 from railflex.track.contact_kernel import SETT_CREEP_THETA, _wheelset_forces
 from railflex.track.rig import WheelsetData, free_wheelset_rig, run
 
@@ -77,7 +82,7 @@ def _lateral_motion(track, dt, creep_step, t_end=0.6):
     _, radius = contact.static_state(WEIGHT / 2)
     rig = free_wheelset_rig(track, s0=5.0, speed=20.0, radius=radius, lateral0=1e-3, yaw0=1e-3, dt=dt,
                             contact=contact)
-    t, qpos, qvel, _ = run(rig, [contact], t_end=t_end, record_every=int(round(1e-3 / dt)))
+    _, qpos, qvel, _ = run(rig, [contact], t_end=t_end, record_every=round(1e-3 / dt))
     return qpos[:, 1], qvel[:, 4]
 
 
