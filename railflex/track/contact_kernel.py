@@ -227,7 +227,8 @@ def _contact_kernel(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, s
                     xpos, xmat, qvel, body_ids, dof_adr, s_state, qfrc, out, wmass, hidden, t):
     """Adds the contact forces of the wheelsets to ``qfrc`` and writes the outputs (see
     :mod:`railflex.track.contact`). sett[9]: sub-stepped contact, omega h_sub of the sub-steps
-    (0: explicit), sett[10]: the step h (s), sett[11:14]: gravity; wmass (nw, 19): mass, the
+    (0: explicit), sett[10]: the step h (s), sett[11:14]: gravity, sett[20]: the creep step's
+    theta (:data:`SETT_CREEP_THETA`; 0.5: trapezoidal, with h and wmass); wmass (nw, 19): mass, the
     3x3 body-frame inertia and its inverse of each wheelset; hidden (nw, 13): each wheelset's
     sub-stepping state (the last step's sub-step count, 0: none; the sub-steps' end velocity;
     the chord velocity given to MuJoCo) and, with at least :data:`HIDDEN_COLUMNS` columns, its

@@ -177,7 +177,8 @@ class WheelRailContact:
 
     def _bind_inertia(self, model) -> None:
         """The step, gravity and each wheelset's inertia for the sub-stepped contact
-        (``ContactOptions.normal``): a wheelset must be a free body without children, its
+        (``ContactOptions.normal``) and the trapezoidal creep step (``ContactOptions.creep_step``,
+        the default): a wheelset must be a free body without children, its
         centre of mass at its origin and no damping on its joint (its block of MuJoCo's mass
         matrix is then diag(m, m, m) and the body-frame inertia, and its bias force gravity and
         omega x I omega)."""
@@ -210,8 +211,9 @@ class WheelRailContact:
         self._sett[:] = self.settings.vector(timestep=float(model.opt.timestep), gravity=model.opt.gravity)
 
     needs_other_forces = True
-    """The sub-stepped contact takes the wheelsets' other generalised forces from
-    ``qfrc_applied``: applied after the other elements (:func:`railflex.compiled.in_apply_order`)."""
+    """The sub-stepped contact and the trapezoidal creep step take the wheelsets' other
+    generalised forces from ``qfrc_applied``: applied after the other elements
+    (:func:`railflex.compiled.in_apply_order`)."""
 
     def _track_xy(self, world_xy) -> np.ndarray:
         """World plan point -> plan point in the geometry's own frame (undo origin_s_m)."""
