@@ -221,3 +221,62 @@ def test_dampers_take_the_velocity_at_the_step_time(beam):
     modes = [rel(res.qpos[:n, vehicle.mode_qadr[k]] - vehicle.qpos0[vehicle.mode_qadr[k]], X[:, vehicle.mode_dadr[k]])
              for k in range(2)]
     assert bogie < 2e-3 and modes[0] < 2e-3 and modes[1] < 3e-3, (bogie, modes)
+
+
+class _ModalVelocityFeedback:
+    """u = -g G_low qd: stack elongation-rate feedback on the modes below 50 Hz (the stiffer
+    ones left out, so that the exact sampled loop stays stable), sampled every step."""
+
+    def __init__(self, vehicle, gain):
+        low = np.asarray(vehicle.body.frequencies_hz) < 50.0
+        self.K = gain * np.asarray(vehicle.act_G, float) * low[None, :] / np.asarray(vehicle.act_fv, float)[:, None]
+        self.dt = float(vehicle.model.opt.timestep)
+
+    def reset(self):
+        pass
+
+    def __call__(self, t, y, q, qd):
+        return -self.K @ qd
+
+
+def test_controller_samples_the_velocity_at_the_step_time(beam):
+    """A controller's modal velocities are sampled at the step's time (Simulation.velocity,
+    kernel.mid_velocity), not half a step before: velocity feedback that changes the first
+    mode's response by 28 % under the smooth track lift, at 1 ms, against the exact sampled
+    loop of the linearised vehicle (state sampled at t_n, voltages held, the plant's response
+    by the matrix exponential on 40 sub-steps). Measured: first mode 0.051 % relative RMS
+    error; with the half-step-old velocity 0.42 %."""
+    vehicle, ss = beam
+    m = vehicle.model
+    h, nv = float(m.opt.timestep), m.nv
+    ctl = _ModalVelocityFeedback(vehicle, 2e8)
+    inp = _WheelsetLift(vehicle.n_prescribed)
+    T = 1.0
+    n = int(round(T / h))
+    res = Simulation(vehicle).run(T, track_input=inp, controller=ctl, record_every=1)
+    free = Simulation(vehicle).run(T, track_input=inp, record_every=1)
+    n_x, n_w = ss.A.shape[0], ss.B_track.shape[1]
+    sub = 40
+    M = np.zeros((n_x + n_w + ss.B_ctrl.shape[1],) * 2)
+    M[:n_x, :n_x] = ss.A * (h / sub)
+    M[:n_x, n_x:n_x + n_w] = ss.B_track * (h / sub)
+    M[:n_x, n_x + n_w:] = ss.B_ctrl * (h / sub)
+    E = sla.expm(M)
+    Phi, G_w, G_u = E[:n_x, :n_x], E[:n_x, n_x:n_x + n_w], E[:n_x, n_x + n_w:]
+    dadr = np.asarray(vehicle.mode_dadr)
+    tm = (np.arange(n * sub) + 0.5) * (h / sub)  # the track input at the sub-steps' midpoints
+    z, dz = inp.z(tm)
+    W = np.zeros((n * sub, n_w))
+    W[:, 1], W[:, 4], W[:, 7], W[:, 10] = z, dz, 0.5 * z, 0.5 * dz
+    x, X = np.zeros(n_x), np.zeros((n, n_x))
+    for k in range(n):
+        X[k] = x
+        u = ctl(k * h, None, None, x[nv:2 * nv][dadr])
+        for j in range(sub):
+            x = Phi @ x + G_w @ W[k * sub + j] + G_u @ u
+    ref = X[:, dadr[0]]
+    q = res.qpos[:n, vehicle.mode_qadr[0]] - vehicle.qpos0[vehicle.mode_qadr[0]]
+    q_free = free.qpos[:n, vehicle.mode_qadr[0]] - vehicle.qpos0[vehicle.mode_qadr[0]]
+    rms = np.sqrt(np.mean(ref ** 2))
+    assert np.sqrt(np.mean((q_free - q) ** 2)) > 0.2 * rms  # the feedback acts
+    assert np.sqrt(np.mean((q - ref) ** 2)) < 1.5e-3 * rms

@@ -21,7 +21,10 @@ class _Feedback:
     """Direct velocity feedback of the stack elongation rates, u = -gain (G qd) (clipped by
     the Simulation), plus a sine of ``amplitude`` V on the first actuator: exercises controller,
     hold and clipping. The loop must stay stable: an unstable one saturating from side to side
-    at the sample rate amplifies the paths' round-off (1e-14) to the tolerance within a second."""
+    at the sample rate amplifies the paths' round-off (1e-14) to the tolerance within a second.
+    On the metro vehicle gains of 1.5e4-3e4 V s/m do that since the controller samples the
+    velocity at the step's time (kernel.mid_velocity: the extrapolation doubles the sampled
+    velocity of the modes near the sample rate's Nyquist frequency); 5e3 is stable."""
 
     def __init__(self, G, gain, dt, amplitude=50.0):
         self.G, self.gain, self.dt, self.amplitude = G, gain, dt, amplitude
@@ -153,9 +156,10 @@ def test_metro_vehicle_controlled_run_identical(metro_pair):
     (vt, vk), params = metro_pair
     assert len(vt.actuators) >= 6
     trk = _track(params, 0.5)
-    res = [Simulation(v).run(0.5, controller=_Feedback(v.act_G, 3e4, 1e-3, 2000.0), track_input=trk,
+    res = [Simulation(v).run(0.5, controller=_Feedback(v.act_G, 5e3, 1e-3, 2000.0), track_input=trk,
                              record_every=2) for v in (vt, vk)]
-    assert np.all(np.max(np.abs(res[0].voltage), axis=0) == 1000.0)  # every stack clipped at times
+    peak = np.max(np.abs(res[0].voltage), axis=0)
+    assert peak[0] == 1000.0 and np.all(peak[1:] > 1.0)  # the sine's stack clipped, the feedback acting on all
     _assert_same(*res)
     np.testing.assert_allclose(vk.qpos0, vt.qpos0, rtol=0, atol=1e-12)
     At, Ak = linearize(vt), linearize(vk)

@@ -312,7 +312,7 @@ class VehiclePlant:
         """Output values at the current communication point, by variable name."""
         v, d = self.vehicle, self.simulation.data
         q = d.qpos[v.mode_qadr]
-        qd = d.qvel[v.mode_dadr]
+        qd = self.simulation.velocity()[v.mode_dadr]  # at the communication point (not half a step before)
         out: dict[str, float] = {}
         y = v.sen_C @ q - self._y0
         for s, val in zip(v.sensors, y):

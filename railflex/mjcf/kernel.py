@@ -272,7 +272,9 @@ def mid_velocity(qvel, qvel_before, out):
     out 1.0 % above a 0.125 ms run (0.17 % with the primary dampers removed). The linear
     extrapolation to t_n is second order; it is used by the plain dampers (bushings, links),
     not by the series spring-dampers, whose exact update over the step takes the velocity of
-    its middle, which ``qvel`` is (``element_forces``)."""
+    its middle, which ``qvel`` is (``element_forces``). The controllers sample the modal
+    velocities at t_n the same way (full-state feedback on metro-straight at 1 ms: Wk 1.0 % off
+    a 0.125 ms run with ``qvel``, 0.26 % with this)."""
     for i in range(qvel.shape[0]):
         out[i] = qvel[i] + 0.5 * (qvel[i] - qvel_before[i])
 
@@ -688,7 +690,8 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     the loop, those of its last step); every step integrates :func:`held_mean` of the voltages
     held before and from its start (in MuJoCo's ``ctrl`` for the step, for tendon motors).
     ``qvel_before`` (nv,): the velocity of the step before the first one (updated in place: after
-    the loop, that of its last step); the plain dampers take :func:`mid_velocity`. Runs
+    the loop, that of its last step); the plain dampers take :func:`mid_velocity`, and so does
+    the controller's ``qd``. Runs
     without the GIL: independent simulations can run in parallel threads."""
     # views without reference counts for the calls in the loop (railflex.compiled.bare)
     qpos, qvel, qacc, qfrc, aux, presc_seq, pf_seq, tab, work, el_out, aux_rate = bare(
@@ -715,10 +718,11 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
     n_act = ctl_u.shape[0]
     n_s = ctl_y.shape[0]
     for s in range(n):
+        mid_velocity(qvel, qvel_before, vmid)
         if ctl_fn != 0 and (s0 + s) % ctl_every == 0:
             for k in range(nm):
                 ctl_q[k] = qpos[m_qadr[k]]
-                ctl_qd[k] = qvel[m_dadr[k]]
+                ctl_qd[k] = vmid[m_dadr[k]]
             for j in range(n_s):
                 y = 0.0
                 for k in range(nm):
@@ -733,7 +737,6 @@ def run_loop(step_addr, mp, dp, n, dt, qpos, qvel, qacc, qfrc, aux, presc_seq, p
                 if v > vmax[j]:
                     v = vmax[j]
                 ctrl[j] = v
-        mid_velocity(qvel, qvel_before, vmid)
         compute_forces(tab, qpos, qvel, vmid, aux, presc_seq[s], pf_seq[s], qfrc, aux_rate, el_out, work, dt)
         held_mean(ctrl_before, ctrl, ctrl_step)
         if piezo_on:

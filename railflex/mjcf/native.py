@@ -466,6 +466,9 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
     row = max(row, 0)
     m_qadr = tab[5]
     m_dadr = tab[6]
+    kernel.mid_velocity(qvel, v_before, v_mid)  # the velocity at the step's time: dampers and controller
+    for i in range(nv):
+        v_last[i] = qvel[i]
     ctl_fn = ipar[_CTL_FN]
     if ctl_fn != 0 and k % ipar[_CTL_EVERY] == 0 and float(k) != user[_H_CTL_STEP]:
         if user[_H_CTL_CALLS] < float(ipar[_CTL_MAXCALLS]):
@@ -475,7 +478,7 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
             cu = ipar[_U_CU]
             for i in range(nm):
                 user[cq + i] = qpos[m_qadr[i]]
-                user[cqd + i] = qvel[m_dadr[i]]
+                user[cqd + i] = v_mid[m_dadr[i]]
             for j in range(n_s):
                 y = 0.0
                 for i in range(nm):
@@ -492,9 +495,6 @@ def _native_forces(tab, ipar, fpar, presc, pf, aux0, act_G, act_fv, act_k, sen_C
         else:
             user[_H_FLAGS] = float(int(user[_H_FLAGS]) | FLAG_CONTROLLER_EXHAUSTED)
         user[_H_CTL_STEP] = float(k)
-    kernel.mid_velocity(qvel, v_before, v_mid)
-    for i in range(nv):
-        v_last[i] = qvel[i]
     kernel.compute_forces(tab, qpos, qvel, v_mid, aux, presc[row], pf[row], qfrc, rate, out, work, dt)
     if ipar[_PIEZO] != 0:
         kernel.held_mean(c_before, ctrl, c_step)

@@ -278,6 +278,15 @@ class Simulation:
             if hasattr(el, "reset"):
                 el.reset(self.data)
 
+    def velocity(self) -> np.ndarray:
+        """(nv,) the velocity at the current time: MuJoCo's ``qvel`` is the half step's before
+        (semi-implicit Euler), extrapolated to now with the last step's
+        (:func:`railflex.mjcf.kernel.mid_velocity`; after a reset ``qvel``). What the dampers
+        take and what a controller or host samples as the modal velocities."""
+        out = np.empty(self.model.nv)
+        kernel.mid_velocity(self.data.qvel, self._qvel_before, out)
+        return out
+
     # ------------------------------------------------------------------------------------
     def run(
         self,
@@ -384,7 +393,7 @@ class Simulation:
         b0 = b1 = 0
         fixed = None  # loop arguments that do not change between chunks
         entry = None
-        mode_q, mode_v = d.qpos, d.qvel
+        mode_q = d.qpos
         monitor = None if self.health is None else HealthMonitor(m, d, v, rec, limits=self.health,
                                                                     max_stroke=self._max_stroke)
         checked_s = 0
@@ -418,7 +427,7 @@ class Simulation:
                                 self._ctrl_before[:] = ctrl  # a point value of the signal at t0, not held
                         else:
                             y = v.sen_C @ q
-                            u = np.asarray(controller(t0, y, q, mode_v[v.mode_dadr]), float).reshape(n_act)
+                            u = np.asarray(controller(t0, y, q, self.velocity()[v.mode_dadr]), float).reshape(n_act)
                             ctrl[:] = np.minimum(np.maximum(u, self._vmin), self._vmax)
                     presc = presc_blk[s - b0:s - b0 + n]
                     pf = pf_blk[s - b0:s - b0 + n]
