@@ -29,9 +29,9 @@ def track():
     return straight_track(150.0)
 
 
-def _contact(track, creep_step="trapezoidal"):
+def _contact(track, creep_step="trapezoidal", **law):
     return WheelRailContact("wr", ["wheelset_1"], track, table=default_contact_table(), warn=False,
-                            settings=ContactOptions(creep_step=creep_step))
+                            settings=ContactOptions(creep_step=creep_step, **law))
 
 
 def _forces(contact, data, qv, jac):
@@ -77,8 +77,8 @@ def test_velocity_jacobian_equals_central_differences(track, slip, lateral_veloc
     assert np.abs(fd).max() > 5e4  # N s/m: the creep damping is there
 
 
-def _lateral_motion(track, dt, creep_step, t_end=0.6):
-    contact = _contact(track, creep_step)
+def _lateral_motion(track, dt, creep_step, law, t_end=0.6):
+    contact = _contact(track, creep_step, **law)
     _, radius = contact.static_state(WEIGHT / 2)
     rig = free_wheelset_rig(track, s0=5.0, speed=20.0, radius=radius, lateral0=1e-3, yaw0=1e-3, dt=dt,
                             contact=contact)
@@ -86,15 +86,19 @@ def _lateral_motion(track, dt, creep_step, t_end=0.6):
     return qpos[:, 1], qvel[:, 4]
 
 
-def test_free_wheelset_is_closer_to_the_fine_step(track):
+@pytest.mark.parametrize("law", [{}, {"saturation": "fastsim"}, {"method": "strip"}],
+                         ids=["polach-hertz", "fastsim", "strip"])
+def test_free_wheelset_is_closer_to_the_fine_step(track, law):
     # a free wheelset started 1 mm off centre and 1 mrad yawed at 20 m/s oscillates on its
     # profiles (about 5 mm peak to peak in 0.6 s): lateral displacement and spin speed at 1 ms
     # against 25 us. Measured: explicit 2.05e-4 m and 0.0146 rad/s, trapezoidal 0.91e-4 m and
-    # 0.0076 rad/s; both first order in the step (the semi-implicit Euler's own error remains)
-    y_ref, w_ref = _lateral_motion(track, 2.5e-5, "trapezoidal")
+    # 0.0076 rad/s; both first order in the step (the semi-implicit Euler's own error remains).
+    # FASTSIM / the strip method (their Jacobian by the secant, 23-39 % off): explicit 2.09e-4 /
+    # 2.04e-4 m and 0.0139 / 0.0087 rad/s, trapezoidal 0.77e-4 / 0.68e-4 m and 0.0040 / 0.0018
+    y_ref, w_ref = _lateral_motion(track, 2.5e-5, "trapezoidal", law)
     err = {}
     for creep_step in ("explicit", "trapezoidal"):
-        y, w = _lateral_motion(track, 1e-3, creep_step)
+        y, w = _lateral_motion(track, 1e-3, creep_step, law)
         n = min(len(y), len(y_ref))
         err[creep_step] = (np.abs(y[:n] - y_ref[:n]).max(), np.abs(w[:n] - w_ref[:n]).max())
     assert np.ptp(y_ref) > 4e-3

@@ -103,8 +103,10 @@ the normal damping; FASTSIM and the strip method by their secant): it solves
 wheelset's block of MuJoCo's mass matrix; F_other: railflex's other forces, gravity and the
 gyroscopic term, as the sub-stepped contact; in each sub-step with ``normal="substep"``). The
 outputs stay the forces at u. Measured: the Jacobian equals central differences of the
-kernel's forces within 4e-4 of its largest entry (tests/test_track_creep_step.py); a free
-wheelset's motion at 1 ms is twice as close to a 25 us run; on metro-curve (flexible track,
+kernel's forces within 4e-4 of its largest entry with Polach on the Hertz patches (the
+secants of FASTSIM and the strip method are 23-39 % off, their linear limits not being
+Kalker's coefficients: a rougher correction); a free wheelset's motion at 1 ms is two to four
+times as close to a 25 us run with each law (tests/test_track_creep_step.py); on metro-curve (flexible track,
 4 seeds, 14 s, uncontrolled and observer) the largest Y/Q difference at 1 ms against 0.125 ms
 fell from 0.75 % to 0.33 %, and 0.125 ms itself moved by at most 0.06 %. Together with the
 suspension dampers' velocity at the step's time (:func:`railflex.mjcf.kernel.mid_velocity`)

@@ -327,10 +327,7 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
                 # linearised with their Jacobian J = dF/du: (M - theta h J) dv = h (F_o + F), and
                 # the correction theta J dv added (MuJoCo's step then moves the wheelset by this dv)
                 _other_forces(wmass[iw], u, qfrc, dof, sett, fo)
-                _implicit_matrix(wmass[iw], jac, theta * hstep, amat)
-                for i in range(6):
-                    rhs[i] = hstep * (fo[i] + fe[i])
-                if _solve6(amat, rhs, dvel):
+                if _implicit_step(wmass[iw], jac, theta, hstep, fo, fe, amat, rhs, dvel):
                     for i in range(6):
                         c = 0.0
                         for j in range(6):
@@ -394,13 +391,7 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
                 flags |= int(out[2 * iw + r, 11])
             # symplectic Euler on the wheelset alone: M dv = hs (F_o + F_contact), with the
             # trapezoidal creep step (M - theta hs J) dv = hs (F_o + F_contact)
-            solved = False
-            if implicit:
-                _implicit_matrix(wm, jac, theta * hs, amat)
-                for k in range(6):
-                    rhs[k] = hs * (fo[k] + fe[k])
-                solved = _solve6(amat, rhs, dvel)
-            if solved:
+            if implicit and _implicit_step(wm, jac, theta, hs, fo, fe, amat, rhs, dvel):
                 for k in range(6):
                     v[k] += dvel[k]
             else:
@@ -502,16 +493,21 @@ def _other_forces(wm, u, qfrc, dof, sett, fo):
 
 
 @numba.njit(cache=True)
-def _implicit_matrix(wm, jac, th, a):
-    """``a`` (6x6 row-major) = M - th J: a free wheelset's mass matrix (``wm``: mass, body-frame
-    inertia) less th times the velocity Jacobian ``jac`` of its contact forces."""
+def _implicit_step(wm, jac, theta, h, fo, fe, a, b, dv):
+    """The velocity change ``dv`` (6) of a free wheelset over a step h under the forces fo + fe
+    with the velocity-dependent ones at u + theta dv: (M - theta h J) dv = h (fo + fe), M the
+    mass matrix (``wm``: mass, body-frame inertia), J = ``jac`` (6x6 row-major); ``a`` (36),
+    ``b`` (6): scratch. False (dv untouched) if the matrix is singular."""
+    th = theta * h
     for i in range(6):
+        b[i] = h * (fo[i] + fe[i])
         for j in range(6):
             a[6 * i + j] = -th * jac[6 * i + j]
     for i in range(3):
         a[7 * i] += wm[0]
         for j in range(3):
             a[6 * (3 + i) + 3 + j] += wm[1 + 3 * i + j]
+    return _solve6(a, b, dv)
 
 
 @numba.njit(cache=True)
@@ -590,10 +586,11 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     right y, z) at the last step in rail[0:4] and at the step before in rail[8:12], this step's
     written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8].
     ``jac`` (72, or empty): in its first 36 the Jacobian of ``fe`` with respect to ``qv`` of the
-    velocity-dependent forces (creep, normal damping; row-major, added; the rest is scratch): Polach's saturation by its tangent, FASTSIM
-    and the strip method by their secant (the force's magnitude over the linear law's); the
-    creepages' dependence on the reference speed (of the order of the creepage) and the flexible
-    track's rail velocity are left out."""
+    velocity-dependent forces (creep, normal damping; row-major, added; the rest is scratch):
+    Polach's saturation by its tangent, FASTSIM and the strip method by their secant (the
+    force's magnitude over Kalker's linear law's; 23-39 % off central differences, measured);
+    the creepages' dependence on the reference speed (of the order of the creepage) and the
+    flexible track's rail velocity are left out."""
     ky, cyd, kz, czd = sett[15], sett[16], sett[17], sett[18]
     hrail = sett[10]
     p0, dp, psi0, dpsi, pnom, roff, bd, r0, gmod = (tpar[0], tpar[1], tpar[2], tpar[3], tpar[4],
