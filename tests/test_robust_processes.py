@@ -37,7 +37,10 @@ def test_ctrl_c_during_a_run_prints_one_line_and_leaves_no_finished_result(tmp_p
     (out / "metrics.json").write_text("{}")
     # 600 s at a 0.1 ms step: on an idle machine the 300 s run at 0.25 ms ended (at over 40x
     # real time) before the interrupt came
-    long_run = ["--set", "duration=600", "--set", "timestep=0.0001", *sum((["--set", s] for s in SHORT), [])]
+    # recorded at 400 Hz (output 200 Hz): at the default 1 kHz output the 600 s run holds 5.3 GB of
+    # full-rate records before the decimation, too much beside the other CI worker
+    long_run = ["--set", "duration=600", "--set", "timestep=0.0001", "--set", "output_rate_hz=200",
+                *sum((["--set", s] for s in SHORT), [])]
     # a short run of the same configuration first: numba's disk cache is then warm, so the
     # interrupt below lands in the time simulation, not in compiling (seen: a KeyboardInterrupt
     # inside numba's compiler after a source change had invalidated the cache)
@@ -69,6 +72,29 @@ def test_ctrl_c_during_a_run_prints_one_line_and_leaves_no_finished_result(tmp_p
     assert lines[0].startswith("interrupted at t = ") and f"partial results in {out}, not marked complete" in lines[0]
     assert not (out / "COMPLETE").exists() and not (out / "metrics.json").exists()
     assert json.loads((out / "failed.json").read_text())["status"] == "interrupted"
+
+
+def test_an_interrupt_between_chunks_carries_the_simulated_time():
+    """Seen in CI: an interrupt that came between two chunks of a run (outside the compiled
+    loop's own handler) was reported as "outside the time simulation"."""
+    from types import SimpleNamespace
+
+    from railflex.mjcf.chunked import run_chunked
+
+    class Interrupted:
+        model = SimpleNamespace(opt=SimpleNamespace(timestep=1e-3))
+        data = SimpleNamespace(time=0.0)
+
+        def reset(self):
+            self.data.time = 0.0
+
+        def run(self, duration, reset=False, **kwargs):
+            self.data.time += 0.25  # a chunk simulated, then the interrupt before it returns
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt) as info:
+        run_chunked(Interrupted(), 1.0, chunk_s=0.5)
+    assert info.value.sim_time_s == pytest.approx(0.25)
 
 
 def test_an_interrupt_while_writing_leaves_no_metrics(tmp_path, monkeypatch):

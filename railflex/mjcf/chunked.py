@@ -105,17 +105,24 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     wall = compile_time = 0.0
     names = None
     extra: dict[str, list] = {}
-    for i in range(n_chunks):
-        res = sim.run(steps[i] * dt, reset=False, **kwargs)
-        for f in parts:
-            parts[f].append(getattr(res, f))
-        for key, val in res.extra.items():
-            extra.setdefault(key, []).append(np.asarray(val))
-        names = (res.element_names, res.floor_names)
-        wall += float(res.wall_time)
-        compile_time += float(getattr(res, "compile_time", 0.0))
-        if bar is not None:
-            bar.update(round(float(bounds[i + 1] - bounds[i]), 3))
+    try:
+        for i in range(n_chunks):
+            res = sim.run(steps[i] * dt, reset=False, **kwargs)
+            for f in parts:
+                parts[f].append(getattr(res, f))
+            for key, val in res.extra.items():
+                extra.setdefault(key, []).append(np.asarray(val))
+            names = (res.element_names, res.floor_names)
+            wall += float(res.wall_time)
+            compile_time += float(getattr(res, "compile_time", 0.0))
+            if bar is not None:
+                bar.update(round(float(bounds[i + 1] - bounds[i]), 3))
+    except KeyboardInterrupt as exc:
+        # between two chunks (or in a chunk's set-up) the interrupt still came during the time
+        # simulation: its simulated time is the state's
+        if getattr(exc, "sim_time_s", None) is None:
+            exc.sim_time_s = float(sim.data.time)
+        raise
     if bar is not None:
         bar.close()
     out = {f: np.concatenate(v, axis=0) for f, v in parts.items()}
