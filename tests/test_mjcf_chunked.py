@@ -49,3 +49,52 @@ def test_vibration_above_the_output_band_is_measured_and_warned():
     note = hidden_vibration_note(metrics)
     assert "c/v" in note and "c/w" not in note  # the report names the suspicious run only
     assert hidden_vibration_note({"cases": {}}) == ""
+
+
+class _Recorded:
+    """A stand-in for a Simulation: each run() returns the next piece of one fixed random record
+    (floor arrays (n, 2, 3), the rest (n, 4)), so two chunked runs see the same data."""
+
+    def __init__(self, seed=3):
+        from types import SimpleNamespace
+
+        self.model = SimpleNamespace(opt=SimpleNamespace(timestep=1e-3))
+        self.data = SimpleNamespace(time=0.0)
+        self.seed = seed
+
+    def reset(self):
+        self.data.time = 0.0
+        self.rng = np.random.default_rng(self.seed)
+
+    def run(self, duration, reset=False, record_every=1, **kwargs):
+        from types import SimpleNamespace
+
+        from railflex.mjcf.chunked import _STRIDED, FILTERED_FIELDS
+
+        n = int(round(duration / 1e-3)) // record_every
+        t0 = self.data.time
+        res = {f: self.rng.normal(size=(n, 2, 3) if f.startswith("floor") else (n, 4))
+               for f in FILTERED_FIELDS + _STRIDED}
+        res["time"] = t0 + np.arange(n) * 1e-3 * record_every
+        self.data.time = t0 + duration
+        return SimpleNamespace(**res, extra={}, element_names=["e"], floor_names=["p0", "p1"], wall_time=0.0)
+
+
+def test_a_run_keeps_only_the_filtered_fields_it_is_asked_for():
+    """The tuning evaluator's lean run (filtered=METRIC_FIELDS): its floor accelerations (interval
+    means of the recorded velocities, then the FIR) are those of the full run to the bit; the
+    other low-passed fields are absent, not strided in their place."""
+    from railflex.errors import InputError
+    from railflex.mjcf.chunked import FILTERED_FIELDS, run_chunked
+    from railflex.scenarios.vehicle_series import METRIC_FIELDS
+
+    full = run_chunked(_Recorded(), 1.0, chunk_s=0.3, decimate=2)
+    lean = run_chunked(_Recorded(), 1.0, chunk_s=0.3, decimate=2, filtered=METRIC_FIELDS)
+    assert set(FILTERED_FIELDS) <= set(full)
+    assert not (set(FILTERED_FIELDS) - set(METRIC_FIELDS)) & set(lean)
+    for f in ("floor_acc", "floor_acc_recorded", "time", "actuator_force", "actuator_stroke", "qpos"):
+        np.testing.assert_array_equal(lean[f], full[f])
+    assert lean["floor_acc"].shape == (500, 2, 3)
+    for bad in (["floor_acc", "modal"], "floor_acc"):
+        with pytest.raises(InputError, match="filtered"):
+            run_chunked(_Recorded(), 0.1, filtered=bad)

@@ -49,7 +49,12 @@ def test_repeated_calls_reuse_the_model_and_leave_nothing_behind(evaluator):
     assert grown - base < 2_000_000  # bytes kept after 8 more calls: no growth per call
     assert mujoco.get_mjcb_passive() is None and mujoco.get_mjcb_control() is None
     assert not again.runs  # nothing recorded unless asked
-    assert set(evaluator(p, record=True).runs) == {"torsion"}
+    recorded = evaluator(p, record=True)
+    assert set(recorded.runs) == {"torsion"}
+    # the lean run (only the arrays the metrics read) and the recorded one: the same metrics
+    assert {k: v for k, v in recorded.per_case["torsion"].items() if k != "rtf"} == \
+        {k: v for k, v in again.per_case["torsion"].items() if k != "rtf"}
+    assert {"modal_q", "element_forces", "sensors"} <= set(recorded.runs["torsion"])
 
 
 def test_per_mode_damping_places_the_design_poles(evaluator):

@@ -12,9 +12,10 @@ from scipy.signal import firwin, resample_poly
 
 from railflex.errors import InputError
 
-__all__ = ["run_chunked", "interval_mean_acceleration"]
+__all__ = ["run_chunked", "interval_mean_acceleration", "FILTERED_FIELDS"]
 
-_FILTERED = ("floor_acc", "floor_vel", "modal_q", "modal_qd", "element_forces", "sensors")
+#: the run arrays that the decimation low-passes (the others it strides)
+FILTERED_FIELDS = ("floor_acc", "floor_vel", "modal_q", "modal_qd", "element_forces", "sensors")
 _STRIDED = ("time", "floor_pos", "qpos", "voltage", "actuator_force", "actuator_stroke")  # peaks stay exact
 
 
@@ -67,7 +68,7 @@ def interval_mean_acceleration(time: np.ndarray, vel: np.ndarray, acc: np.ndarra
 
 
 def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = False, desc: str = "",
-                decimate: int = 1, **kwargs):
+                decimate: int = 1, filtered=None, **kwargs):
     """``sim.run(duration, **kwargs)`` in pieces of ``chunk_s`` (a progress bar on stderr when
     ``progress``), merged into one dict of arrays (fields of the mjcf Result) plus
     ``"element_names"``, ``"floor_names"``, ``"wall_time"`` (s, the simulation's own: loading or
@@ -82,7 +83,16 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     sampling folds that into the comfort band, so the floor accelerations are replaced by
     their two-interval means (:func:`interval_mean_acceleration`) before the FIR decimation. The controller must tolerate repeated ``reset()``
     calls (wrap it in :class:`railflex.control.zeroed.ZeroedController`).
+
+    ``filtered``: the names of :data:`FILTERED_FIELDS` the caller uses (default: all). The others
+    are left out of the result, neither merged nor filtered (a caller that needs only the metrics
+    saves the FIR work; a strided copy in their place would alias). The floor velocities are
+    recorded in any case: the floor accelerations' interval means are made from them.
     """
+    keep = FILTERED_FIELDS if filtered is None else tuple(filtered)
+    bad = [f for f in keep if f not in FILTERED_FIELDS]
+    if bad or isinstance(filtered, str):
+        raise InputError(f"filtered: expected names from {list(FILTERED_FIELDS)}, got {filtered!r}")
     # chunks of whole recording x decimation x controller periods: a chunk boundary elsewhere
     # would shorten one recording interval (an uneven time axis) and one controller period
     dt = float(sim.model.opt.timestep)
@@ -95,7 +105,8 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     steps = [per_chunk] * (total // per_chunk) + ([total % per_chunk] if total % per_chunk else [])
     bounds = np.concatenate([[0.0], np.cumsum(steps) * dt])
     n_chunks = len(steps)
-    parts: dict[str, list] = {f: [] for f in _FILTERED + _STRIDED}
+    merged = tuple(dict.fromkeys(keep + ("floor_vel",))) + _STRIDED  # the interval means need floor_vel
+    parts: dict[str, list] = {f: [] for f in merged}
     bar = None
     if progress:
         from tqdm import tqdm
@@ -126,16 +137,20 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     if bar is not None:
         bar.close()
     out = {f: np.concatenate(v, axis=0) for f, v in parts.items()}
-    out["floor_acc"] = interval_mean_acceleration(out["time"], out["floor_vel"], out["floor_acc"])
+    if "floor_acc" in out:
+        out["floor_acc"] = interval_mean_acceleration(out["time"], out["floor_vel"], out["floor_acc"])
+    if "floor_vel" not in keep:
+        del out["floor_vel"]
     k = int(decimate)
     if k > 1:
         # what the decimation removes is checked by the metrics (above_output_rms): keep the recorded ones
-        out["floor_acc_recorded"] = out["floor_acc"]
+        if "floor_acc" in out:
+            out["floor_acc_recorded"] = out["floor_acc"]
         out["decimate"] = k
         for f in _STRIDED:
             out[f] = out[f][::k]
         n = out["time"].shape[0]
-        for f in _FILTERED:
+        for f in keep:
             x = out[f]
             if x.size == 0 or x.shape[0] < 64:
                 out[f] = x[::k]

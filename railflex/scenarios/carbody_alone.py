@@ -122,9 +122,10 @@ def prepare_case(cfg: CarbodyAloneConfig, design: MetroDesign, case: str, varian
                                      desc=f"carbody-alone {case}/{variant}", cache=cache)
 
 
-def finish_case(cfg: CarbodyAloneConfig, prep: PreparedCase, out) -> CaseRun:
-    """Series and metrics of the run arrays ``out`` of :func:`prepare_case`'s run."""
-    return metro_common.finish_case(cfg, prep, out)
+def finish_case(cfg: CarbodyAloneConfig, prep: PreparedCase, out, *, metrics_only: bool = False) -> CaseRun:
+    """Series and metrics of the run arrays ``out`` of :func:`prepare_case`'s run
+    (:func:`railflex.scenarios.metro_common.finish_case`; ``metrics_only``: the floor series only)."""
+    return metro_common.finish_case(cfg, prep, out, metrics_only=metrics_only)
 
 
 def run_case(cfg: CarbodyAloneConfig, design: MetroDesign, case: str, variant: str, *,

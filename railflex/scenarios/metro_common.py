@@ -85,7 +85,7 @@ from railflex.scenarios.config import param
 from railflex.scenarios.pipeline import BuildCache, PreparedCase, check_engine, run_prepared
 from railflex.scenarios.result import FLOOR_POINTS, Series
 from railflex.scenarios.synthesis_config import SynthesisConfig
-from railflex.scenarios.vehicle_series import actuator_series, case_metrics, vehicle_series
+from railflex.scenarios.vehicle_series import actuator_series, case_metrics, floor_series, vehicle_series
 
 __all__ = ["check_run_timing", "MetroControlConfig", "MetroDesign", "CaseRun", "design_modes", "build_design",
            "floor_points", "case_vehicle", "case_simulation", "metro_controller", "metro_linear_loop", "plant_basis", "run_case",
@@ -413,16 +413,23 @@ def prepare_case(cfg, design: MetroDesign, case: str, variant: str, *, excitatio
 
 
 def finish_case(cfg, prep: PreparedCase, out: dict, *,
-                element_filter: Callable[[str], bool] | None = None) -> CaseRun:
+                element_filter: Callable[[str], bool] | None = None, metrics_only: bool = False) -> CaseRun:
     """The :class:`CaseRun` (series, metrics) of the run arrays ``out`` of ``prep``
-    (:func:`railflex.scenarios.pipeline.run_prepared`)."""
+    (:func:`railflex.scenarios.pipeline.run_prepared`). ``metrics_only``: the series hold only
+    the floor channels the metrics are made of (:func:`~railflex.scenarios.vehicle_series.floor_series`),
+    and ``out`` needs only the low-passed
+    :data:`~railflex.scenarios.vehicle_series.METRIC_FIELDS` (the tuning evaluator's inner loop);
+    the metrics are the same."""
     fs = cfg.output_rate_hz
     vehicle = prep.vehicle
-    q_static = vehicle.qpos0[vehicle.mode_qadr]
-    keep = element_filter or (lambda n: n.startswith("air_spring") and n.endswith(".fz"))
-    elements = [n for n in vehicle.output_names if keep(n)]
-    series = vehicle_series(vehicle, out, points=FLOOR_POINTS, fs=fs, track=prep.inputs.get("track_input"),
-                            element_outputs=elements, modal_reference=q_static)
+    if metrics_only:
+        series = floor_series(out, points=FLOOR_POINTS, fs=fs)
+    else:
+        q_static = vehicle.qpos0[vehicle.mode_qadr]
+        keep = element_filter or (lambda n: n.startswith("air_spring") and n.endswith(".fz"))
+        elements = [n for n in vehicle.output_names if keep(n)]
+        series = vehicle_series(vehicle, out, points=FLOOR_POINTS, fs=fs, track=prep.inputs.get("track_input"),
+                                element_outputs=elements, modal_reference=q_static)
     metrics = case_metrics(vehicle, out, series, points=FLOOR_POINTS, settle_index=int(round(cfg.settle * fs)),
                            active=prep.active)
     series = actuator_series(series, vehicle, active=prep.active)

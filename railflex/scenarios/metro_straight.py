@@ -184,9 +184,10 @@ def prepare_case(cfg: MetroStraightConfig, design: MetroDesign, case: str, varia
                                      desc=f"metro-straight {case}/{variant}", cache=cache)
 
 
-def finish_case(cfg: MetroStraightConfig, prep: PreparedCase, out) -> CaseRun:
-    """Series and metrics of the run arrays ``out`` of :func:`prepare_case`'s run."""
-    return metro_common.finish_case(cfg, prep, out)
+def finish_case(cfg: MetroStraightConfig, prep: PreparedCase, out, *, metrics_only: bool = False) -> CaseRun:
+    """Series and metrics of the run arrays ``out`` of :func:`prepare_case`'s run
+    (:func:`railflex.scenarios.metro_common.finish_case`; ``metrics_only``: the floor series only)."""
+    return metro_common.finish_case(cfg, prep, out, metrics_only=metrics_only)
 
 
 def run_case(cfg: MetroStraightConfig, design: MetroDesign, case: str, variant: str, *,

@@ -117,27 +117,30 @@ class PreparedCase:
 
 
 def run_prepared(prep: PreparedCase, *, engine: str = "reference", progress: bool = False,
-                 private: bool = False, runner: NativeRun | None = None) -> dict:
+                 private: bool = False, runner: NativeRun | None = None, filtered=None) -> dict:
     """Run ``prep`` on ``engine`` (:data:`ENGINES`): the merged run arrays of
     :func:`railflex.mjcf.chunked.run_chunked` (identical keys for both engines). ``private``
     (native only): the run's own copies of the force elements (:meth:`PreparedCase.native`).
     ``runner``: a NativeRun of ``prep`` built beforehand (``prep.native(...)``; engine native):
-    concurrent runs build theirs in one thread, then run them on many."""
+    concurrent runs build theirs in one thread, then run them on many. ``filtered``: the
+    low-passed run arrays to keep (:func:`run_chunked`; default all; the metrics need only
+    :data:`railflex.scenarios.vehicle_series.METRIC_FIELDS`)."""
     check_engine(engine)
     if runner is not None and engine != "native":
         raise InputError("runner: a NativeRun is for engine 'native'")
     if runner is None:
         runner = prep.simulation if engine == "reference" else prep.native(private=private)
     return run_chunked(runner, prep.duration, progress=progress, desc=prep.desc, record_every=prep.record_every,
-                       decimate=prep.decimate, **dict(prep.inputs))
+                       decimate=prep.decimate, filtered=filtered, **dict(prep.inputs))
 
 
-def run_prepared_threads(preps: Sequence[PreparedCase], threads: int) -> list[dict]:
+def run_prepared_threads(preps: Sequence[PreparedCase], threads: int, *, filtered=None) -> list[dict]:
     """The run arrays of every prepared run, on the native engine, ``threads`` at a time
     (:func:`railflex.mjcf.native_run.run_threads`): each run on its own native model and copies
     of the force elements (preparations may share a Simulation; each has its own controller);
     the native models are built here, in the calling thread. Equal to the same native runs one by one
-    (tests/test_native_threads.py)."""
+    (tests/test_native_threads.py). ``filtered``: as :func:`run_prepared`."""
     runners = [p.native(private=True) for p in preps]
-    return run_threads([functools.partial(run_prepared, p, engine="native", runner=r) for p, r in zip(preps, runners)],
+    return run_threads([functools.partial(run_prepared, p, engine="native", runner=r, filtered=filtered)
+                        for p, r in zip(preps, runners)],
                        threads)

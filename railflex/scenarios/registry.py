@@ -14,7 +14,9 @@ entry names a ``pipeline`` module with the pipeline functions::
     stability_margins(cfg, design, variant, *, plants, sampled=True, cache=None) -> {plant: 1/s}
     linear_case(cfg, design, case, variant, *, cache=None) -> RidePSD       (optional)
     prepare_case(cfg, design, case, variant, *, cache=None) -> PreparedCase  (optional, with
-    finish_case(cfg, prep, arrays) -> CaseRun     finish_case: native engine, threads; pipeline.py)
+    finish_case(cfg, prep, arrays, *, metrics_only=False) -> CaseRun
+                                                  finish_case: native engine, threads; pipeline.py;
+                                                  metrics_only: the floor series only)
 
 A scenario whose ``run`` takes ``engine`` ("reference" or "native") runs natively in
 ``railflex sweep --threads N``.

@@ -17,7 +17,7 @@ from railflex.linalg import skew
 from railflex.scenarios.result import FlexSurface, Scene, SceneBody, Series, variant_metrics
 from railflex.scenarios.signals import weighted
 
-__all__ = ["vehicle_series", "floor_metrics", "case_metrics", "above_output_rms", "actuator_series", "static_strokes",
+__all__ = ["vehicle_series", "floor_series", "METRIC_FIELDS", "floor_metrics", "case_metrics", "above_output_rms", "actuator_series", "static_strokes",
            "vehicle_scene", "actuator_limits", "quat_to_rpy", "hidden_vibration", "hidden_is_suspicious",
            "hidden_vibration_note", "HIDDEN_ACC_LIMIT_M_S2"]
 
@@ -27,6 +27,10 @@ __all__ = ["vehicle_series", "floor_metrics", "case_metrics", "above_output_rms"
 #: the results (fault 2's stroke-limit limit cycle on metro-curve rang at 500-1200 m/s^2 above
 #: 250 Hz while the output's floor RMS stayed at 0.4 m/s^2).
 HIDDEN_ACC_LIMIT_M_S2 = 1.0
+
+#: the low-passed run arrays (:data:`railflex.mjcf.chunked.FILTERED_FIELDS`) that
+#: :func:`case_metrics` reads, with the floor series of :func:`floor_series`
+METRIC_FIELDS = ("floor_acc",)
 
 
 def quat_to_rpy(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -48,14 +52,8 @@ def vehicle_series(vehicle, run: dict, *, points, fs: float, track=None, element
     modal_reference : (n,) modal coordinates subtracted from ``modal/...`` (the static state).
     """
     t = run["time"]
-    ch, units = {}, {}
-    names = list(run["floor_names"])
-    for p in points:
-        i = names.index(p)
-        a = run["floor_acc"][:, i, 2]
-        ch[f"floor/{p}/acc_z"] = a
-        ch[f"floor/{p}/acc_z_weighted"] = weighted(a, fs, "Wk")
-        units[f"floor/{p}/acc_z"] = units[f"floor/{p}/acc_z_weighted"] = "m/s^2"
+    floor = floor_series(run, points=points, fs=fs)
+    ch, units = dict(floor.channels), dict(floor.units)
     q = run["modal_q"]
     if q.size:
         q = q - (0.0 if modal_reference is None else np.asarray(modal_reference)[None, :])
@@ -99,6 +97,21 @@ def vehicle_series(vehicle, run: dict, *, points, fs: float, track=None, element
         ch["excitation/track_z_leading_wheelset"] = motion[:, 0, 1]
         units["excitation/track_z_leading_wheelset"] = "m"
     return Series(axis=t, channels=ch, units=units)
+
+
+def floor_series(run: dict, *, points, fs: float) -> Series:
+    """The floor channels of one vehicle run: ``floor/P/acc_z`` and its ISO 2631 Wk weighting
+    ``floor/P/acc_z_weighted`` at ``points`` (what :func:`floor_metrics` reads; part of
+    :func:`vehicle_series`)."""
+    ch, units = {}, {}
+    names = list(run["floor_names"])
+    for p in points:
+        i = names.index(p)
+        a = run["floor_acc"][:, i, 2]
+        ch[f"floor/{p}/acc_z"] = a
+        ch[f"floor/{p}/acc_z_weighted"] = weighted(a, fs, "Wk")
+        units[f"floor/{p}/acc_z"] = units[f"floor/{p}/acc_z_weighted"] = "m/s^2"
+    return Series(axis=run["time"], channels=ch, units=units)
 
 
 def floor_metrics(series: Series, points, start: int) -> tuple[dict, dict]:

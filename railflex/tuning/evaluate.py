@@ -52,10 +52,11 @@ import numpy as np
 from railflex.actuators.piezo import actuator_limits
 from railflex.errors import ConfigError
 from railflex.scenarios.config import apply_overrides
-from railflex.scenarios.pipeline import BuildCache, check_engine, run_prepared_threads
+from railflex.scenarios.pipeline import BuildCache, check_engine, run_prepared, run_prepared_threads
 from railflex.scenarios.registry import get_entry, tunable_names
 from railflex.scenarios.result import FLOOR_POINTS
 from railflex.scenarios.runner import resolve_config
+from railflex.scenarios.vehicle_series import METRIC_FIELDS
 
 __all__ = ["Metrics", "Evaluator", "evaluate", "supported", "SPECIAL_KEYS", "VARIANTS"]
 
@@ -194,11 +195,18 @@ class Evaluator:
         cfg = self.config(params)
         design = self._design(cfg)
         per_case, runs, wall, sim_s = {}, {}, 0.0, 0.0
-        if self.engine == "native":  # prepared here, run on the threads, finished here
+        if hasattr(self.pipeline, "prepare_case"):  # prepared here, run (on the threads), finished here
+            # without record only the metrics: the run arrays and series they are made of (the
+            # other channels' FIR decimation and series were a sixth of a metro evaluation)
+            lean = not record
+            filtered = METRIC_FIELDS if lean else None
             preps = [self.pipeline.prepare_case(cfg, design, case, self.variant, cache=self.builds)
                      for case in cfg.cases]
-            outs = run_prepared_threads(preps, self.threads)
-            results = [self.pipeline.finish_case(cfg, p, o) for p, o in zip(preps, outs)]
+            if self.engine == "native":
+                outs = run_prepared_threads(preps, self.threads, filtered=filtered)
+            else:
+                outs = [run_prepared(p, filtered=filtered) for p in preps]
+            results = [self.pipeline.finish_case(cfg, p, o, metrics_only=lean) for p, o in zip(preps, outs)]
         else:
             results = [self.pipeline.run_case(cfg, design, case, self.variant, cache=self.builds)
                        for case in cfg.cases]
