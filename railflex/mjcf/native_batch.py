@@ -73,6 +73,22 @@ def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return out
 
 
+def _layout(model: mujoco.MjModel) -> tuple:
+    """Every size of ``model`` (its ``n...`` integers): models equal in all of them have MjData of
+    the same layout, so one MjData serves each of them in turn."""
+    return tuple((name, getattr(model, name)) for name in _size_names(model))
+
+
+def _size_names(model: mujoco.MjModel) -> tuple[str, ...]:
+    global _SIZE_NAMES
+    if _SIZE_NAMES is None:
+        _SIZE_NAMES = tuple(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int))
+    return _SIZE_NAMES
+
+
+_SIZE_NAMES: tuple[str, ...] | None = None
+
+
 def rollout_batch(models: Sequence[NativeModel], n_steps: int, *, nthread: int = 1, chunk_size: int | None = None,
                   initial_state: np.ndarray | None = None):
     """Roll out ``n_steps`` steps of every native model from its initial state on ``nthread``
@@ -102,9 +118,16 @@ def rollout_batch(models: Sequence[NativeModel], n_steps: int, *, nthread: int =
         _check_table(nm, int(n_steps), "n_steps")
     nthread = max(1, int(nthread))
     datas = [mujoco.MjData(models[0].model) for _ in range(nthread)]
+    # the initial states through one scratch MjData per layout (a new MjData, 0.3 ms for the beam
+    # vehicle, was most of the batch's serial part: 10 ms of 32 runs, 6 % of their 2-thread wall time)
+    scratch = {_layout(models[0].model): datas[0]}
     init = []
     for nm in models:
-        d = nm.new_data()  # also resets the force elements' own states
+        key = _layout(nm.model)
+        d = scratch.get(key)
+        if d is None:
+            d = scratch[key] = mujoco.MjData(nm.model)
+        nm.reset_data(d)  # also resets the force elements' own states
         init.append(full_state(nm.model, d))
     init = np.array(init)
     if initial_state is not None:
