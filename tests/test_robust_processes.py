@@ -60,7 +60,7 @@ def test_ctrl_c_during_a_run_prints_one_line_and_leaves_no_finished_result(tmp_p
         assert _wait(lambda: not (out / "COMPLETE").exists(), 60), "the old marker goes before the run"
         # into the time simulation: design and build take a few seconds, as in the warm run
         # (a fixed 8 s came too early on a loaded machine: "interrupted outside the time simulation")
-        time.sleep(min(max(8.0, 1.5 * warm_s), 20.0))
+        time.sleep(min(max(8.0, 1.5 * warm_s), 30.0))  # the run itself lasts about 50 s here
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
