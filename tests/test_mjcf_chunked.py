@@ -55,9 +55,10 @@ class _Recorded:
     """A stand-in for a Simulation: each run() returns the next piece of one fixed random record
     (floor arrays (n, 2, 3), the rest (n, 4)), so two chunked runs see the same data."""
 
-    def __init__(self, seed=3):
+    def __init__(self, seed=3, empty=()):
         from types import SimpleNamespace
 
+        self.empty = empty  # fields of no width (a vehicle without modes, sensors)
         self.model = SimpleNamespace(opt=SimpleNamespace(timestep=1e-3))
         self.data = SimpleNamespace(time=0.0)
         self.seed = seed
@@ -71,9 +72,9 @@ class _Recorded:
 
         from railflex.mjcf.chunked import _STRIDED, FILTERED_FIELDS
 
-        n = int(round(duration / 1e-3)) // record_every
+        n = -(-int(round(duration / 1e-3)) // record_every)  # every record_every-th step, from the chunk's first
         t0 = self.data.time
-        res = {f: self.rng.normal(size=(n, 2, 3) if f.startswith("floor") else (n, 4))
+        res = {f: self.rng.normal(size=(n, 2, 3) if f.startswith("floor") else (n, 0 if f in self.empty else 4))
                for f in FILTERED_FIELDS + _STRIDED}
         res["time"] = t0 + np.arange(n) * 1e-3 * record_every
         self.data.time = t0 + duration
@@ -98,3 +99,51 @@ def test_a_run_keeps_only_the_filtered_fields_it_is_asked_for():
     for bad in (["floor_acc", "modal"], "floor_acc"):
         with pytest.raises(InputError, match="filtered"):
             run_chunked(_Recorded(), 0.1, filtered=bad)
+
+
+def _whole_record(sim, duration, chunk_s, decimate, record_every=1):
+    """The merging before it streamed: every chunk kept, then the interval means, the striding
+    and the FIR decimation of the whole record."""
+    from railflex.mjcf.chunked import _STRIDED, FILTERED_FIELDS, interval_mean_acceleration
+
+    sim.reset()
+    dt, unit = 1e-3, record_every * decimate
+    total = int(round(duration / dt))
+    per = max(unit, int(round(chunk_s / dt / unit)) * unit)
+    steps = [per] * (total // per) + ([total % per] if total % per else [])
+    parts = {f: [] for f in FILTERED_FIELDS + _STRIDED}
+    for n in steps:
+        res = sim.run(n * dt, record_every=record_every)
+        for f in parts:
+            parts[f].append(getattr(res, f))
+    out = {f: np.concatenate(v, axis=0) for f, v in parts.items()}
+    out["floor_acc"] = interval_mean_acceleration(out["time"], out["floor_vel"], out["floor_acc"])
+    k = decimate
+    if k > 1:
+        out["floor_acc_recorded"] = out["floor_acc"]
+        for f in _STRIDED:
+            out[f] = out[f][::k]
+        n = out["time"].shape[0]
+        for f in FILTERED_FIELDS:
+            x = out[f]
+            out[f] = x[::k] if x.size == 0 or x.shape[0] < 64 else fir_decimate(x, k)[:n]
+    return out
+
+
+@pytest.mark.parametrize("duration, chunk_s, decimate, every", [
+    (1.0, 0.3, 2, 1), (1.0, 0.05, 3, 1), (1.0, 0.007, 2, 1), (0.999, 0.1, 5, 1), (1.0, 0.3, 1, 1),
+    (2.0, 0.1, 2, 3), (0.05, 0.02, 2, 1), (0.002, 0.001, 1, 1), (0.1, 1.0, 4, 1)])
+def test_chunks_merged_as_they_come_equal_the_whole_record(duration, chunk_s, decimate, every):
+    """run_chunked processes each chunk as it comes (interval means, FIR with the filter's reach
+    of overlap, striding) and holds only the newest chunk at the recording rate: the numbers are
+    those of keeping every chunk and processing the whole record, to the bit, for chunks shorter
+    and longer than the filter, records shorter than 64 samples (strided) and no decimation."""
+    from railflex.mjcf.chunked import run_chunked
+
+    empty = ("modal_q", "sensors") if every == 3 else ()
+    want = _whole_record(_Recorded(empty=empty), duration, chunk_s, decimate, every)
+    got = run_chunked(_Recorded(empty=empty), duration, chunk_s=chunk_s, decimate=decimate, record_every=every)
+    assert set(want) <= set(got)
+    for f, x in want.items():
+        assert got[f].shape == x.shape, f
+        np.testing.assert_array_equal(got[f], x, err_msg=f)

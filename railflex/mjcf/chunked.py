@@ -8,7 +8,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.signal import firwin, resample_poly
+from scipy.signal import firwin, resample_poly, upfirdn
 
 from railflex.errors import InputError
 
@@ -25,6 +25,22 @@ def _decimation_taps(q: int) -> np.ndarray:
     design of order 20 q with the cut-off at 1/q of Nyquist (scipy's documented choice), made
     once per factor (designing it per field and chunk was 5 % of a metro evaluation)."""
     taps = firwin(20 * q + 1, 1.0 / q, window="hamming")
+    taps.flags.writeable = False
+    return taps
+
+
+#: the output of :func:`_padded_taps`' filter that lies on the window's first output position:
+#: ``resample_poly`` (up 1) pads the taps with ``q`` leading zeros (``n_pre_pad``; their half
+#: length 10 q is a multiple of q) and keeps its outputs from 11 on; a window that starts at the
+#: filter's reach (10 q) before its first output has that output at 11 + 10
+_FIR_SHIFT = 21
+
+
+@functools.lru_cache(maxsize=8)
+def _padded_taps(q: int) -> np.ndarray:
+    """The taps of :func:`_decimation_taps` as ``resample_poly`` applies them (``q`` zeros
+    first), so a window's outputs are those of :func:`fir_decimate` of the whole record."""
+    taps = np.concatenate([np.zeros(q), _decimation_taps(q)])
     taps.flags.writeable = False
     return taps
 
@@ -67,6 +83,104 @@ def interval_mean_acceleration(time: np.ndarray, vel: np.ndarray, acc: np.ndarra
     return a
 
 
+class _Merger:
+    """The chunks of one run merged as they come, with the numbers of merging the whole record
+    first and processing it then (tests/test_mjcf_chunked.py): the floor accelerations replaced
+    by their two-interval means (:func:`interval_mean_acceleration`), the fields ``keep`` of
+    :data:`FILTERED_FIELDS` FIR-decimated by ``k`` (:func:`fir_decimate`; a record shorter than 64
+    samples, or a field of no width, strided), :data:`_STRIDED` strided. At the recording rate only
+    the newest chunk and the filter's reach are held, besides the floor accelerations as recorded
+    (``floor_acc_recorded``, for the metrics' check of what the decimation removed). Measured on
+    ``carbody-alone`` (one case, 600 s at 0.1 ms, output 1 kHz): peak memory of the whole run
+    5.3 GB when every chunk was kept to the end, 2.4 GB now (the outputs at 1 kHz are 1.4 GB of
+    it). ``n``: the records the run makes (the outputs are allocated for them)."""
+
+    def __init__(self, keep: tuple, k: int, n: int) -> None:
+        self.keep, self.k, self.n = keep, k, n
+        self.n_out = -(-n // k)
+        self.fir = k > 1 and n >= 64
+        self.reach = (_decimation_taps(k).shape[0] - 1) // 2 if self.fir else 0
+        self.acc = "floor_acc" in keep
+        # the records [lo, seen) of what the processing still needs (floor_acc raw beyond acc_done)
+        self.held = tuple(dict.fromkeys(keep + (("floor_vel", "time") if self.acc else ())))
+        self.buf: dict[str, np.ndarray] = {}
+        self.lo = self.seen = self.acc_done = self.emitted = 0
+        self.out: dict[str, np.ndarray] = {}
+
+    def _put(self, name: str, rows: int, at: int, x: np.ndarray) -> None:
+        if name not in self.out:
+            self.out[name] = np.empty((rows,) + x.shape[1:], dtype=x.dtype)
+        self.out[name][at:at + x.shape[0]] = x
+
+    def push(self, res) -> None:
+        first, k = self.seen, self.k
+        m = np.asarray(res.time).shape[0]
+        if first + m > self.n or first % k:
+            raise RuntimeError(f"run_chunked: records {first}..{first + m} of a run of {self.n} in steps of {k}")
+        for f in _STRIDED:  # chunks of whole decimation steps: striding each is striding the whole
+            self._put(f, self.n_out, first // k, np.asarray(getattr(res, f))[::k])
+        for f in self.held:
+            x = np.asarray(getattr(res, f))
+            self.buf[f] = x.copy() if f not in self.buf else np.concatenate([self.buf[f], x], axis=0)
+        self.seen = first + m
+        self._advance(final=self.seen == self.n)
+
+    def _advance(self, final: bool) -> None:
+        b, k, lo = self.buf, self.k, self.lo
+        ready = self.seen
+        if self.acc:  # the interval mean of a record is final once its next record is there
+            done, upto = self.acc_done, (self.seen if final else self.seen - 1)
+            w1 = min(upto + 1, self.seen)
+            w0 = max(0, min(done - 1, w1 - 3))  # a window of >= 3 records, one-sided only at the run's ends
+            if upto > done and (w1 - w0 >= 3 or final):
+                a = interval_mean_acceleration(b["time"][w0 - lo:w1 - lo], b["floor_vel"][w0 - lo:w1 - lo],
+                                               b["floor_acc"][w0 - lo:w1 - lo])
+                b["floor_acc"][done - lo:upto - lo] = a[done - w0:upto - w0]
+                if k > 1:
+                    self._put("floor_acc_recorded", self.n, done, b["floor_acc"][done - lo:upto - lo])
+                self.acc_done = upto
+            ready = self.acc_done
+        j0 = self.emitted
+        if not self.fir:  # the records themselves (strided), as they are final
+            j1 = -(-ready // k)
+            for f in self.keep:
+                self._put(f, self.n_out, j0, b[f][j0 * k - lo:ready - lo:k])
+        else:
+            h = self.reach
+            j1 = self.n_out if final else max(j0, (ready - 1 - h) // k + 1)
+            if j1 > j0:
+                taps = _padded_taps(k)
+                a0, a1 = j0 * k - h, (j1 - 1) * k + h + 1  # the records outputs [j0, j1) are made of
+                s0, s1 = max(a0, 0), min(a1, self.n)
+                for f in self.keep:
+                    x = b[f]
+                    if int(np.prod(x.shape[1:])) == 0:
+                        self._put(f, self.n_out, j0, x[j0 * k - lo:ready - lo:k][:j1 - j0])
+                        continue
+                    win = np.zeros((a1 - a0,) + x.shape[1:], dtype=x.dtype)  # zeros beyond the run's ends
+                    win[s0 - a0:s1 - a0] = x[s0 - lo:s1 - lo]
+                    self._put(f, self.n_out, j0, upfirdn(taps, win, 1, k, axis=0)[_FIR_SHIFT:_FIR_SHIFT + j1 - j0])
+        self.emitted = j1
+        # drop the records no later output needs: the filter's reach before the next output, two
+        # before the next interval mean
+        need = [self.emitted * k - self.reach]
+        if self.acc:
+            need.append(self.acc_done - 2)
+        keep_from = min(max(min(need), lo), self.seen)
+        if keep_from > lo:
+            for f in self.held:
+                b[f] = b[f][keep_from - lo:]
+            self.lo = keep_from
+
+    def result(self) -> dict:
+        if self.seen != self.n or self.n == 0:
+            raise RuntimeError(f"run_chunked: {self.seen} records, expected {self.n} (> 0)")
+        out = self.out
+        if self.k > 1:
+            out["decimate"] = self.k
+        return out
+
+
 def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = False, desc: str = "",
                 decimate: int = 1, filtered=None, **kwargs):
     """``sim.run(duration, **kwargs)`` in pieces of ``chunk_s`` (a progress bar on stderr when
@@ -105,8 +219,8 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     steps = [per_chunk] * (total // per_chunk) + ([total % per_chunk] if total % per_chunk else [])
     bounds = np.concatenate([[0.0], np.cumsum(steps) * dt])
     n_chunks = len(steps)
-    merged = tuple(dict.fromkeys(keep + ("floor_vel",))) + _STRIDED  # the interval means need floor_vel
-    parts: dict[str, list] = {f: [] for f in merged}
+    every = max(1, int(kwargs.get("record_every", 1)))
+    merger = _Merger(keep, max(1, int(decimate)), sum(-(-n // every) for n in steps))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -119,8 +233,7 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
     try:
         for i in range(n_chunks):
             res = sim.run(steps[i] * dt, reset=False, **kwargs)
-            for f in parts:
-                parts[f].append(getattr(res, f))
+            merger.push(res)
             for key, val in res.extra.items():
                 extra.setdefault(key, []).append(np.asarray(val))
             names = (res.element_names, res.floor_names)
@@ -128,6 +241,7 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
             compile_time += float(getattr(res, "compile_time", 0.0))
             if bar is not None:
                 bar.update(round(float(bounds[i + 1] - bounds[i]), 3))
+            del res  # its records are merged: one chunk at the recording rate is held at a time
     except KeyboardInterrupt as exc:
         # between two chunks (or in a chunk's set-up) the interrupt still came during the time
         # simulation: its simulated time is the state's
@@ -136,26 +250,7 @@ def run_chunked(sim, duration: float, *, chunk_s: float = 2.0, progress: bool = 
         raise
     if bar is not None:
         bar.close()
-    out = {f: np.concatenate(v, axis=0) for f, v in parts.items()}
-    if "floor_acc" in out:
-        out["floor_acc"] = interval_mean_acceleration(out["time"], out["floor_vel"], out["floor_acc"])
-    if "floor_vel" not in keep:
-        del out["floor_vel"]
-    k = int(decimate)
-    if k > 1:
-        # what the decimation removes is checked by the metrics (above_output_rms): keep the recorded ones
-        if "floor_acc" in out:
-            out["floor_acc_recorded"] = out["floor_acc"]
-        out["decimate"] = k
-        for f in _STRIDED:
-            out[f] = out[f][::k]
-        n = out["time"].shape[0]
-        for f in keep:
-            x = out[f]
-            if x.size == 0 or x.shape[0] < 64:
-                out[f] = x[::k]
-            else:
-                out[f] = fir_decimate(x, k)[:n]
+    out = merger.result()
     out["element_names"], out["floor_names"] = names
     out["wall_time"] = wall
     out["compile_time"] = compile_time

@@ -76,7 +76,11 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   The trapezoidal creep step (:mod:`railflex.track.contact`) and the dampers' mid-step velocity
   (:func:`railflex.mjcf.kernel.mid_velocity`) cost, native, best of 4-5 runs side by side with
   the code before them: beam 8.35 -> 9.05 us per step (110x), metro on the contact at 1 ms
-  19.8 -> 21.8 us (46x).
+  19.8 -> 21.8 us (46x). The evaluator's lean inner loop (only the arrays and floor series the
+  metrics read: ``run_chunked(filtered=...)``, ``finish_case(metrics_only=True)``; the FIR
+  decimation of every channel and the whole series had been a sixth of an evaluation):
+  ``metro_vehicle_kinematic`` 55-57x -> 66.6x reference, 63.4x native (one bench run; a
+  cProfile of the 6 s evaluation: run loop 78 of 90 ms).
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
   cost per step in the batch vs one run, and the load average). Measured 0.91-0.99 at load
