@@ -161,3 +161,35 @@ def test_overturned_wheelset_gives_finite_forces(setup):
     qfrc, out = _run(tab, tr, ContactOptions(), xpos, xmat, np.array([10.0, 0, 0, 0, 20.0, 0]))
     assert np.all(np.isfinite(qfrc)) and np.all(np.isfinite(out))
     assert np.all(out[:, COL["flags"]].astype(int) & 2)
+
+
+def test_normal_force_is_continuous_at_first_contact(setup):
+    """The normal damping grows with the approach (ContactOptions.damping_onset_m): a wheelset
+    coming down on the rail at 0.1 m/s has a normal force that starts from zero at first
+    contact and, beyond the onset, is Hertz plus the full d_n v_n. The plain Kelvin-Voigt law
+    (onset 0) jumps by d_n v_n at first contact (seen on metro-curve at a flange-root patch:
+    the flexible track's rail balance then has no root)."""
+    tab, tr = setup
+    f = _centre_fields(tab)
+    z_touch = tab.dims.nominal_radius_m - f["G0"]  # the tread's first contact (vertical approach 0)
+    vz, dn, onset = -0.1, 1.0e5, 1.0e-5
+
+    def normal(approach, onset_m):
+        xpos, xmat, qvel = _state(z_touch - approach / np.cos(f["GAM"]), spin=10.0 / f["RAD"])
+        qvel[2] = vz
+        _, out = _run(tab, tr, ContactOptions(normal_damping=dn, damping_onset_m=onset_m, lead=False), xpos, xmat,
+                      qvel)
+        return out[0, COL["N_tread"]]
+
+    vn = -vz * np.cos(f["GAM"])  # approach velocity along the patch normal (m/s)
+    jump = dn * vn  # the plain law's force at first contact
+    assert normal(-1e-9, onset) == 0.0 and normal(-1e-9, 0.0) == 0.0
+    assert normal(1e-9, onset) < 1e-3 * jump  # 1 nm in: a few N, not 10 kN
+    assert normal(1e-9, 0.0) == pytest.approx(jump, rel=0.02)
+    for approach in (0.25 * onset, 0.5 * onset):  # the damping share grows linearly up to the onset
+        hertz = f["CH"] * approach**1.5
+        assert normal(approach, onset) == pytest.approx(hertz + jump * approach / onset, rel=0.02)
+    for approach in (1.5 * onset, 6e-5):  # beyond it: the Kelvin-Voigt law itself
+        assert normal(approach, onset) == normal(approach, 0.0)
+    with pytest.raises(Exception, match="damping_onset_m"):
+        ContactOptions(damping_onset_m=-1e-6)

@@ -34,7 +34,14 @@ sigma = -1) the kernel
    profile slope (not a search over the whole yawed surface);
 6. normal force N = CH delta_n^1.5 - d_n v_n (Hertz plus a small contact damping d_n on the
    normal approach velocity of the wheel's material point, never negative; a wheelset that
-   rolls without approaching the rail has v_n = 0 whatever its yaw);
+   rolls without approaching the rail has v_n = 0 whatever its yaw). The damping grows
+   linearly from zero at first contact to d_n at the approach ``damping_onset_m`` (10 um by
+   default; a tread patch at 50 kN is about 60 um deep), so the force is continuous in the
+   wheel's position: the plain Kelvin-Voigt law jumps by d_n v_n at first contact (Hunt and
+   Crossley, J. Appl. Mech. 42, 1975, on that law's discontinuity at impact). Measured on
+   metro-curve (track seed 2, 1 ms, flexible track): a flange-root patch came in with 8.9 kN at
+   9 nm approach (v_n 0.09 m/s), the rail balance had no root there and 35 wheel samples in
+   14 s went unconverged (flag 16), each after 31-63 passes of the patches;
 7. creepages at that material point P (velocity of the wheel material, rail at rest):
    xi_x = v_P.e_x / V, xi_y = v_P.e_y / V, spin phi = omega.(e_x x e_y) / V (= sigma omega.e_n:
    the frame (e_x = t, e_y to the field side, e_n) is right-handed on the left wheel only) with
@@ -181,8 +188,11 @@ by differences (new in every step, kept for the chord steps that follow while th
 converge; a step that raises the residual is halved), until the next step would change q'
 by less than 1 um/s (5.5 evaluations of a wheel's patches per step on metro-curve at 1 ms,
 against one on rigid rails; a Jacobian kept from step to step, 3.7, was measured to lose the
-balance at 0.125 ms). A step whose balance did not converge sets flag 16 (on metro-curve at
-1 ms: 15 of 56,000 wheel samples over 14 s; the cause is not known). Continuous-time
+balance at 0.125 ms). A step whose balance did not converge sets flag 16. Its cause was the
+normal damping's jump at first contact (item 6 above): a patch that came in with d_n v_n had no
+balance, and Newton's steps halved towards the jump for 31-63 passes. With the damping's onset,
+metro-curve at 1 ms, 14 s, track seeds 1-4: 31 / 35 / 12 / 17 unconverged wheel samples of
+112,000 -> 1 / 1 / 0 / 1 (the rest: a flange-only contact at 36 deg, not looked into). Continuous-time
 evaluations (static equilibrium, linearisation) and direct kernel calls deflect the rails
 quasi-statically (C = 0, the rail at rest under d_n); so does the first step of a run.
 The defaults -- vertical 100 MN/m and 150 kN s/m, lateral 40 MN/m and 100 kN s/m per rail
@@ -226,7 +236,8 @@ import numpy as np
 
 from railflex.errors import InputError
 from railflex.track.contact_geometry import ContactTable
-from railflex.track.contact_kernel import SETT_CREEP_THETA, SETT_RAIL_MOVING, _contact_kernel, _fastsim
+from railflex.track.contact_kernel import (SETT_CREEP_THETA, SETT_DAMP_ONSET, SETT_RAIL_MOVING, _contact_kernel,
+                                           _fastsim)
 from railflex.track.strip_contact import creep_coefficients, strip_data
 
 __all__ = ["WHEEL_OUTPUTS", "ContactOptions", "TrackArrays", "track_arrays", "wheelset_contact",
@@ -244,6 +255,8 @@ class ContactOptions:
     friction : wheel-rail friction coefficient mu (dry rail ~0.3-0.4)
     v_min_m_s : floor of the rolling speed in the creepage denominators (m/s)
     normal_damping : d_n (N s/m) on the normal approach velocity
+    damping_onset_m : normal approach (m) over which the damping grows from 0 to d_n (0: the
+        plain Kelvin-Voigt law, discontinuous at first contact)
     polach_ka, polach_ks : Polach reduction factors (1, 1: the 1999 form)
     saturation : "polach", "fastsim" (Kalker's simplified theory on a 12 x 12 grid; spin
         included properly; a few times slower) or "none" (pure Kalker linear, for tests)
@@ -281,6 +294,7 @@ class ContactOptions:
     friction: float = 0.36
     v_min_m_s: float = 1.0
     normal_damping: float = 1.0e5
+    damping_onset_m: float = 1.0e-5
     polach_ka: float = 1.0
     polach_ks: float = 1.0
     saturation: str = "polach"
@@ -318,6 +332,8 @@ class ContactOptions:
         for name in ("rail_lateral_damping", "rail_vertical_damping"):
             if not getattr(self, name) >= 0:
                 raise InputError(f"ContactOptions.{name}: expected >= 0 N s/m, got {getattr(self, name)}")
+        if not self.damping_onset_m >= 0:
+            raise InputError(f"ContactOptions.damping_onset_m: expected >= 0 m, got {self.damping_onset_m}")
         if self.creep_step not in ("trapezoidal", "explicit"):
             raise InputError(f"ContactOptions.creep_step: expected 'trapezoidal' or 'explicit', got "
                              f"{self.creep_step!r}")
@@ -336,8 +352,8 @@ class ContactOptions:
                          float(gravity[0]), float(gravity[1]), float(gravity[2]),
                          1.0 if self.track == "flexible" else 0.0, self.rail_lateral_stiffness,
                          self.rail_lateral_damping, self.rail_vertical_stiffness, self.rail_vertical_damping, 1.0,
-                         0.5 if self.implicit_creep else 0.0])
-        assert v.size == SETT_CREEP_THETA + 1 and SETT_RAIL_MOVING == 19  # the kernel's indices
+                         0.5 if self.implicit_creep else 0.0, self.damping_onset_m])
+        assert v.size == SETT_DAMP_ONSET + 1 and (SETT_CREEP_THETA, SETT_RAIL_MOVING) == (20, 19)  # the kernel's indices
         return v
 
     @property

@@ -29,6 +29,9 @@ flexible track's switch between rails moving in time (1) and deflected quasi-sta
 SETT_CREEP_THETA = 20
 """Index in the kernel's settings of the implicitness theta of the velocity-dependent contact
 forces in a time step (0: explicit; 0.5: trapezoidal, :func:`_contact_kernel_into`)."""
+SETT_DAMP_ONSET = 21
+"""Index in the kernel's settings of the normal approach (m) over which the normal damping
+grows from zero to d_n (:meth:`railflex.track.contact.ContactOptions.vector`)."""
 FLAG_RAIL = 16
 """Flag bit: the flexible track's rail balance did not converge within the step's Newton steps."""
 N_FLAGS = 5
@@ -598,6 +601,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     mu, vmin, dn, ka, ks, sat, maxpen, lead = (sett[0], sett[1], sett[2], sett[3], sett[4], sett[5], sett[6],
                                                sett[7])
     strip = sett[8] > 0.5 and strips.shape[3] >= 3
+    donset = sett[SETT_DAMP_ONSET]
     scorr = sett[8] < 1.5  # 1: strip with the Hertz correction, 2: without
     sdy = tpar[9]
     o = work[0:3]
@@ -807,7 +811,10 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                 vpy = vy + wz * rx - wx * rz - vqy * latw[1] - vqz * nrmw[1]
                 vpz = vz + wx * ry - wy * rx - vqy * latw[2] - vqz * nrmw[2]
                 vn = vpx * en0 + vpy * en1 + vpz * en2
-                nforce = vals[_CH] * dnrm * np.sqrt(dnrm) - dn * vn
+                # the damping grows with the approach up to donset: the force is continuous at
+                # first contact (the plain Kelvin-Voigt law jumps there by d_n v_n)
+                dnr = dn if dnrm >= donset else dn * dnrm / donset
+                nforce = vals[_CH] * dnrm * np.sqrt(dnrm) - dnr * vn
                 if nforce < 0.0:
                     nforce = 0.0
                 nforce *= wv
@@ -891,7 +898,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                     _patch_jacobian(jac, R, rx, ry, rz, tw, ey_0, ey_1, ey_2, en0, en1, en2,
                                     -gab * vals[_C11] / vref, -gab * vals[_C22] / vref,
                                     -gab * np.sqrt(a * bb) * vals[_C23] * sg / vref,
-                                    -dn * wv if nforce > 0.0 else 0.0, s00, s01, s11, sxn * fxl, sxn * fyl,
+                                    -dnr * wv if nforce > 0.0 else 0.0, s00, s01, s11, sxn * fxl, sxn * fyl,
                                     jac[36:72])
                 if wm.shape[0] > 0 and nforce > 0.0:
                     # the patch's normal frequency squared: dN/d(approach) = 1.5 CH sqrt(delta) over
