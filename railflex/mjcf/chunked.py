@@ -8,7 +8,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.signal import firwin, resample_poly, upfirdn
+from scipy.signal import firwin, upfirdn
 
 from railflex.errors import InputError
 
@@ -29,26 +29,33 @@ def _decimation_taps(q: int) -> np.ndarray:
     return taps
 
 
-#: the output of :func:`_padded_taps`' filter that lies on the window's first output position:
-#: ``resample_poly`` (up 1) pads the taps with ``q`` leading zeros (``n_pre_pad``; their half
-#: length 10 q is a multiple of q) and keeps its outputs from 11 on; a window that starts at the
-#: filter's reach (10 q) before its first output has that output at 11 + 10
-_FIR_SHIFT = 21
+def _reach(q: int) -> int:
+    """Records either side of an output that the decimation filter reads (10 q)."""
+    return (_decimation_taps(q).shape[0] - 1) // 2
 
 
-@functools.lru_cache(maxsize=8)
-def _padded_taps(q: int) -> np.ndarray:
-    """The taps of :func:`_decimation_taps` as ``resample_poly`` applies them (``q`` zeros
-    first), so a window's outputs are those of :func:`fir_decimate` of the whole record."""
-    taps = np.concatenate([np.zeros(q), _decimation_taps(q)])
-    taps.flags.writeable = False
-    return taps
+def _fir_outputs(window: np.ndarray, q: int, count: int) -> np.ndarray:
+    """``count`` consecutive outputs of the decimation filter (:func:`_decimation_taps`, every
+    ``q``-th sample) from ``window``, the records from the filter's reach (10 q) before the
+    first output to its reach after the last, zeros beyond the record's ends. The one place the
+    filter is applied: the whole record (:func:`fir_decimate`) and the chunks as they come
+    (:class:`_Merger`)."""
+    taps = _decimation_taps(q)
+    shift = 2 * _reach(q) // q  # the first output of upfirdn whose taps all lie in the window
+    return upfirdn(taps, window, 1, q, axis=0)[shift:shift + count]
 
 
 def fir_decimate(x: np.ndarray, q: int) -> np.ndarray:
     """``scipy.signal.decimate(x, q, ftype="fir", axis=0, zero_phase=True)`` with the filter
-    of :func:`_decimation_taps` (the same polyphase resampling, so the same numbers)."""
-    return resample_poly(x, 1, q, axis=0, window=_decimation_taps(int(q)))
+    of :func:`_decimation_taps`: the same numbers (tests/test_mjcf_chunked.py), by
+    :func:`_fir_outputs` on the record padded with the filter's reach of zeros."""
+    q = int(q)
+    x = np.asarray(x)
+    count = -(-x.shape[0] // q)
+    reach = _reach(q)
+    window = np.zeros(((count - 1) * q + 2 * reach + 1,) + x.shape[1:], dtype=x.dtype)
+    window[reach:reach + x.shape[0]] = x
+    return _fir_outputs(window, q, count)
 
 
 def interval_mean_acceleration(time: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> np.ndarray:
@@ -99,7 +106,7 @@ class _Merger:
         self.keep, self.k, self.n = keep, k, n
         self.n_out = -(-n // k)
         self.fir = k > 1 and n >= 64
-        self.reach = (_decimation_taps(k).shape[0] - 1) // 2 if self.fir else 0
+        self.reach = _reach(k) if self.fir else 0
         self.acc = "floor_acc" in keep
         # the records [lo, seen) of what the processing still needs (floor_acc raw beyond acc_done)
         self.held = tuple(dict.fromkeys(keep + (("floor_vel", "time") if self.acc else ())))
@@ -149,7 +156,6 @@ class _Merger:
             h = self.reach
             j1 = self.n_out if final else max(j0, (ready - 1 - h) // k + 1)
             if j1 > j0:
-                taps = _padded_taps(k)
                 a0, a1 = j0 * k - h, (j1 - 1) * k + h + 1  # the records outputs [j0, j1) are made of
                 s0, s1 = max(a0, 0), min(a1, self.n)
                 for f in self.keep:
@@ -159,7 +165,7 @@ class _Merger:
                         continue
                     win = np.zeros((a1 - a0,) + x.shape[1:], dtype=x.dtype)  # zeros beyond the run's ends
                     win[s0 - a0:s1 - a0] = x[s0 - lo:s1 - lo]
-                    self._put(f, self.n_out, j0, upfirdn(taps, win, 1, k, axis=0)[_FIR_SHIFT:_FIR_SHIFT + j1 - j0])
+                    self._put(f, self.n_out, j0, _fir_outputs(win, k, j1 - j0))
         self.emitted = j1
         # drop the records no later output needs: the filter's reach before the next output, two
         # before the next interval mean

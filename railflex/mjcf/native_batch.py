@@ -76,17 +76,14 @@ def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 def _layout(model: mujoco.MjModel) -> tuple:
     """Every size of ``model`` (its ``n...`` integers): models equal in all of them have MjData of
     the same layout, so one MjData serves each of them in turn."""
-    return tuple((name, getattr(model, name)) for name in _size_names(model))
+    names = _SIZE_NAMES.get(type(model))
+    if names is None:  # read off the first model of its class
+        names = _SIZE_NAMES[type(model)] = tuple(a for a in dir(model) if a.startswith("n")
+                                                 and isinstance(getattr(model, a), int))
+    return tuple(getattr(model, name) for name in names)
 
 
-def _size_names(model: mujoco.MjModel) -> tuple[str, ...]:
-    global _SIZE_NAMES
-    if _SIZE_NAMES is None:
-        _SIZE_NAMES = tuple(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int))
-    return _SIZE_NAMES
-
-
-_SIZE_NAMES: tuple[str, ...] | None = None
+_SIZE_NAMES: dict[type, tuple[str, ...]] = {}
 
 
 def rollout_batch(models: Sequence[NativeModel], n_steps: int, *, nthread: int = 1, chunk_size: int | None = None,

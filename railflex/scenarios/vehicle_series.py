@@ -17,8 +17,8 @@ from railflex.linalg import skew
 from railflex.scenarios.result import FlexSurface, Scene, SceneBody, Series, variant_metrics
 from railflex.scenarios.signals import weighted
 
-__all__ = ["vehicle_series", "floor_series", "METRIC_FIELDS", "floor_metrics", "case_metrics", "above_output_rms", "actuator_series", "static_strokes",
-           "vehicle_scene", "actuator_limits", "quat_to_rpy", "hidden_vibration", "hidden_is_suspicious",
+__all__ = ["vehicle_series", "floor_series", "METRIC_FIELDS", "floor_metrics", "case_metrics", "above_output_rms",
+           "actuator_series", "static_strokes", "vehicle_scene", "actuator_limits", "quat_to_rpy", "hidden_vibration", "hidden_is_suspicious",
            "hidden_vibration_note", "HIDDEN_ACC_LIMIT_M_S2"]
 
 #: m/s^2: floor vibration above the output rate's band (removed by the decimation) beyond this

@@ -353,7 +353,8 @@ class ContactOptions:
                          1.0 if self.track == "flexible" else 0.0, self.rail_lateral_stiffness,
                          self.rail_lateral_damping, self.rail_vertical_stiffness, self.rail_vertical_damping, 1.0,
                          0.5 if self.implicit_creep else 0.0, self.damping_onset_m])
-        assert v.size == SETT_DAMP_ONSET + 1 and (SETT_CREEP_THETA, SETT_RAIL_MOVING) == (20, 19)  # the kernel's indices
+        # the kernel's indices
+        assert v.size == SETT_DAMP_ONSET + 1 and (SETT_CREEP_THETA, SETT_RAIL_MOVING) == (20, 19)
         return v
 
     @property
