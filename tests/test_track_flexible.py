@@ -167,3 +167,62 @@ def test_an_evaluation_at_the_same_time_does_not_move_the_rail_twice(table):
     _, r3 = forces()
     assert not np.array_equal(r3, r2)
     assert not np.array_equal(flexible._hidden, hidden)
+
+
+def test_the_rail_balance_holds_whatever_jacobian_the_last_step_left(table):
+    # the rails' Newton steps start with the last step's Jacobian (chord steps) and take one by
+    # differences when the steps do not contract tenfold: a carried Jacobian off by a factor of
+    # three, or zero, must end at the same balance as a fresh one. Reference: the balance
+    # itself, -F_wheel - K q - C q' = 0 with q' by BDF2, from the outputs (the wheel's forces
+    # along the rail's axes) and the committed rail state
+    import mujoco
+
+    from railflex.track.contact_kernel import _HID_RAIL, _RAIL_JAC, FLAG_RAIL
+
+    ky, cy, kz, cz, dt = 4.0e7, 1.0e5, 1.0e8, 1.5e5, 1e-3
+    flexible = _contact(table, track="flexible", rail_lateral_stiffness=ky, rail_lateral_damping=cy,
+                        rail_vertical_stiffness=kz, rail_vertical_damping=cz)
+    rig = free_wheelset_rig(flexible.geometry, s0=5.0, speed=15.0, radius=0.46, contact=flexible, dt=dt,
+                            lateral0=2e-3, yaw0=2e-3)
+    data = rig.new_data()
+    data.qvel[1] = 0.05  # lateral creep: the rails' lateral balance has the creep's BDF2 term
+    run(rig, [flexible], t_end=0.05, record_every=1, data=data)
+    data.time += dt
+    data.qpos[1] += dt * data.qvel[1]
+    mujoco.mj_kinematics(rig.model, data)
+    mujoco.mj_comPos(rig.model, data)
+    state = flexible._hidden.copy()
+    r = _HID_RAIL + 2
+    pending = [r + _RAIL_JAC + 10 + 5 * side for side in range(2)]  # committed by this later time
+    assert np.all(state[0, [p + 4 for p in pending]] == 1.0)  # both sides carry a Jacobian
+
+    def balance(scale):
+        flexible._hidden[:] = state
+        for p in pending:
+            if scale is None:
+                flexible._hidden[0, p + 4] = 0.0  # none carried: by differences at once
+            else:
+                flexible._hidden[0, p:p + 4] *= scale
+        data.qfrc_applied[:] = 0.0
+        flexible.apply(rig, data, data.time)
+        w = flexible.out
+        assert not np.any(w[:, COL["flags"]].astype(int) & FLAG_RAIL)
+        q = w[:, [COL["rail_y"], COL["rail_z"]]]
+        q0 = state[0, r + 4:r + 8].reshape(2, 2)  # the last step's rail displacements (pending
+        q1 = state[0, r:r + 4].reshape(2, 2)  # until this later time), then the one before
+        v = (1.5 * q - 2.0 * q0 + 0.5 * q1) / dt
+        sg = np.array([1.0, -1.0])
+        fy = -sg * w[:, COL["Y"]]  # the wheel's force along the rail's lateral axis
+        g = np.column_stack([-fy - ky * q[:, 0] - cy * v[:, 0], -w[:, COL["Q"]] - kz * q[:, 1] - cz * v[:, 1]])
+        return q, g
+
+    q_fresh, g_fresh = balance(None)
+    assert np.max(np.abs(q_fresh)) > 5e-5 and abs(q_fresh[0, 0]) > 1e-6  # loaded, both directions
+    # the iteration ends when the next step is predicted below 1 um/s x h = 1 nm: the residual
+    # is then below (K + 1.5 C / h + the contact's stiffness, ~1.5e9 N/m) x 1 nm; measured
+    # 0.11 N at most, the rail displacements within 1.2e-10 m of each other
+    assert np.max(np.abs(g_fresh)) < 0.5
+    for scale in (1.0, 3.0, 1.0 / 3.0, 0.0):
+        q, g = balance(scale)
+        assert np.max(np.abs(g)) < 0.5, scale  # N, against wheel loads of 7 kN
+        np.testing.assert_allclose(q, q_fresh, rtol=0, atol=1e-9)

@@ -183,12 +183,19 @@ rail profile like an irregularity (p and h above), the contact's normal damping 
 creepages take the velocity relative to the moving rail, and in each step the kernel solves
 the rail's force balance -F_wheel(q) - K q - C q' = 0 with q' by BDF2 from the last two
 steps' q (L-stable: the rail's own relaxation, ~0.3 ms, needs no short step), by Newton
-steps from the extrapolation of the last two steps with the Jacobian of the wheel's forces
-by differences (new in every step, kept for the chord steps that follow while they
-converge; a step that raises the residual is halved), until the next step would change q'
-by less than 1 um/s (5.5 evaluations of a wheel's patches per step on metro-curve at 1 ms,
-against one on rigid rails; a Jacobian kept from step to step, 3.7, was measured to lose the
-balance at 0.125 ms). A step whose balance did not converge sets flag 16. Its cause was the
+steps from the extrapolation of the last two steps, until the next step would change q' by
+less than 1 um/s. The steps take the last step's Jacobian of the wheel's forces (chord
+steps, one evaluation of the wheel's patches each) while they contract tenfold, the next
+step predicted from the measured contraction of the last two (r |dq| / (1 - r), r = |dq| /
+|dq_before|); else a Jacobian by differences at the current q (two more evaluations), kept
+while its Newton steps shrink tenfold, the next step predicted from Newton's quadratic rate;
+a step that raises the residual is halved and the Jacobian taken afresh. Measured on
+metro-curve, track seeds 1-4, 14 s: 3.7 evaluations of a wheel's patches per step at 1 ms
+(a fresh Jacobian in 5 % of the steps), against 5.4 with a Jacobian by differences in every
+step and one on rigid rails; 3.0 at 0.125 ms. A Jacobian simply kept from step to step
+without the contraction check had lost the balance at 0.125 ms; with it no step of these
+runs is unconverged, and the metrics moved by at most 2e-6 (Y/Q, floor weighted RMS;
+differences of air-spring forces 2e-5). A step whose balance did not converge sets flag 16. Its cause was the
 normal damping's jump at first contact (item 6 above): a patch that came in with d_n v_n had no
 balance, and Newton's steps halved towards the jump for 31-63 passes. With the damping's onset,
 metro-curve at 1 ms, 14 s, track seeds 1-4: 31 / 35 / 12 / 17 unconverged wheel samples of

@@ -21,7 +21,9 @@ from railflex.track.contact_geometry import FIELDS
 
 _NF = len(FIELDS)
 _HID_RAIL = 13  # hidden columns of the flexible track's rail state (after the sub-stepping's 13)
-HIDDEN_COLUMNS = _HID_RAIL + 14
+_RAIL_STATE = 32  # the rail state after its status and time (``rail`` of _wheelset_forces)
+_RAIL_JAC = 12  # where the rail state's Jacobians start: committed (2 x 5), then pending (2 x 5)
+HIDDEN_COLUMNS = _HID_RAIL + 2 + _RAIL_STATE
 """Columns of the contact's per-wheelset state (``hidden`` of :func:`_contact_kernel`)."""
 SETT_RAIL_MOVING = 19
 """Index in the kernel's settings (:meth:`railflex.track.contact.ContactOptions.vector`) of the
@@ -207,15 +209,16 @@ def _fastsim(a, b, xi_x, xi_y, spin, nforce, mu, gmod, c11, c22, c23, nx, ny):
 def _scratch_layout(tab, strips, nocol):
     """The one layout of the contact kernel's scratch block: fe, fo, u, v, dx (6 each), pos (3),
     rot, rd (9 each) from 0 to 51, then the starts of ofirst (2 nocol), work (21), vals (the
-    table's fields), sbuf (the strip data, at least 1), sres (6), rail (12: a stateless flexible
-    track's rail state, the layout of ``hidden[:, 15:27]``), and the block's end."""
+    table's fields), sbuf (the strip data, at least 1), sres (6), rail (:data:`_RAIL_STATE`: a
+    stateless flexible track's rail state, the layout of ``hidden[:, _HID_RAIL + 2:]``), and the
+    block's end."""
     o_first = 51
     o_work = o_first + 2 * nocol
     o_vals = o_work + 21
     o_sbuf = o_vals + tab.shape[3]
     o_sres = o_sbuf + max(strips.shape[3], 1)
     o_rail = o_sres + 6
-    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + 12 + 120
+    return o_first, o_work, o_vals, o_sbuf, o_sres, o_rail, o_rail + _RAIL_STATE + 120
 
 
 @numba.njit(cache=True)
@@ -287,11 +290,12 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     ns_buf = strips.shape[3] if (sett[8] > 0.5 and strips.shape[3] >= 3) else 1
     sbuf = scratch[o_sbuf:o_sbuf + ns_buf]
     sres = scratch[o_sres:o_rail]
-    rail = scratch[o_rail:o_rail + 12]
-    jac = scratch[o_rail + 12:o_rail + 84]  # the Jacobian (36) and _patch_jacobian's scratch (36)
-    amat = scratch[o_rail + 84:o_rail + 120]
-    rhs = scratch[o_rail + 120:o_rail + 126]
-    dvel = scratch[o_rail + 126:end]
+    o_jac = o_rail + _RAIL_STATE
+    rail = scratch[o_rail:o_jac]
+    jac = scratch[o_jac:o_jac + 72]  # the Jacobian (36) and _patch_jacobian's scratch (36)
+    amat = scratch[o_jac + 72:o_jac + 108]
+    rhs = scratch[o_jac + 108:o_jac + 114]
+    dvel = scratch[o_jac + 114:end]
     theta = 0.0
     if sett.shape[0] > SETT_CREEP_THETA and hstep > 0.0 and wmass.shape[0] >= nw:
         theta = sett[SETT_CREEP_THETA]
@@ -299,7 +303,7 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
     for iw in range(nw):
         rmode = 0
         if dyn:
-            rail = hidden[iw, _HID_RAIL + 2:_HID_RAIL + 14]
+            rail = hidden[iw, _HID_RAIL + 2:_HID_RAIL + 2 + _RAIL_STATE]
             st = hidden[iw, _HID_RAIL]
             tp = hidden[iw, _HID_RAIL + 1]
             if st > 0.5 and t < tp:
@@ -308,6 +312,8 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
                 for k in range(4):
                     rail[8 + k] = rail[k]
                     rail[k] = rail[4 + k]
+                for k in range(10):
+                    rail[_RAIL_JAC + k] = rail[_RAIL_JAC + 10 + k]
             rmode = 1 if st > 0.5 else 2
         elif flex:
             rmode = 2
@@ -343,6 +349,8 @@ def _contact_kernel_into(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_
                     for k in range(4):
                         rail[k] = rail[4 + k]
                         rail[8 + k] = rail[4 + k]
+                    for k in range(10):
+                        rail[_RAIL_JAC + k] = rail[_RAIL_JAC + 10 + k]
                 hidden[iw, _HID_RAIL] = 2.0
                 hidden[iw, _HID_RAIL + 1] = t
             continue
@@ -584,10 +592,13 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
     ``work`` (21: seven 3-vectors), ``vals``, ``sbuf``, ``sres``: scratch (see :func:`_contact_kernel`);
     ``newton``: iterations of the arc-length projection from ``s_state[iw]``. Returns the
     largest patch normal frequency squared (1/s^2) if ``wm`` (mass, inertia, inverse
-    inertia) is given, else 0. ``rail`` (12), ``rmode``: the flexible track's rail state
-    (:func:`_contact_kernel_into`): rmode 0 rigid rails; 1 the rails' displacements (left y, z,
-    right y, z) at the last step in rail[0:4] and at the step before in rail[8:12], this step's
-    written to rail[4:8]; 2 quasi-static (pads without their damping), written to rail[4:8].
+    inertia) is given, else 0. ``rail`` (:data:`_RAIL_STATE`), ``rmode``: the flexible track's
+    rail state (:func:`_contact_kernel_into`): rmode 0 rigid rails; 1 the rails' displacements
+    (left y, z, right y, z) at the last step in rail[0:4] and at the step before in rail[8:12],
+    this step's written to rail[4:8]; each side's balance Jacobian (dF_y/dq_y, dF_z/dq_y,
+    dF_y/dq_z, dF_z/dq_z, valid) as committed in rail[12:22], this step's written to
+    rail[22:32]; 2 quasi-static (pads without their damping), written to rail[4:8] (its
+    Jacobians marked invalid: they lack the pads' and the creep's BDF2 velocity terms).
     ``jac`` (72, or empty): in its first 36 the Jacobian of ``fe`` with respect to ``qv`` of the
     velocity-dependent forces (creep, normal damping; row-major, added; the rest is scratch):
     Polach's saturation by its tangent, FASTSIM and the strip method by their secant (the
@@ -694,10 +705,13 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
         # pad balance g(q) = -F_wheel(q) - K q - C q' = 0 (massless rail) by Newton steps with
         # the Jacobian dF/dq by differences (passes: base, +y, +z). rmode 1: BDF2 in time,
         # q' = (1.5 q - 2 q0 + 0.5 q1) / h from the last two steps' q0, q1, starting from their
-        # extrapolation 2 q0 - q1; the Jacobian is kept (chord steps: one pass each) while the
-        # steps shrink tenfold, and the iteration ends when the next step is predicted below
-        # _RAIL_TOL_V h (at most _DYN_ITER steps; measured on metro-curve at 1 ms: 5.5 passes
-        # per wheel and step on average). rmode 2 (quasi-static, C = 0): _QS_ITER full Newton
+        # extrapolation 2 q0 - q1 with the last step's Jacobian (chord steps: one pass each);
+        # a Jacobian is kept while the steps shrink tenfold, else taken afresh by differences,
+        # and the iteration ends when the next step is predicted below _RAIL_TOL_V h: from
+        # the contraction of the last two steps with a carried Jacobian, from Newton's
+        # quadratic rate with a fresh one (at most _DYN_ITER steps; measured on metro-curve at
+        # 1 ms: 5.4 passes per wheel and step with a fresh Jacobian every step, 3.7 with the
+        # carried one). rmode 2 (quasi-static, C = 0): _QS_ITER full Newton
         # steps from the undeflected rail (a fixed count: the force is a smooth function of the
         # pose). Then the force at the result (phase 3). Rigid (rmode 0): that pass only.
         qy = 0.0
@@ -719,6 +733,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
             phase = 0
         niter = 0
         fresh_jac = True
+        carried = False  # the Jacobian is the last step's (the contraction is then measured)
         last_step = 0.0
         jac_step = 0.0
         gy = 0.0
@@ -733,6 +748,11 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
         fzy = 0.0
         fyz = 0.0
         fzz = 0.0
+        jo = _RAIL_JAC + 5 * side
+        if rmode == 1 and rail[jo + 4] > 0.5:
+            fyy, fzy, fyz, fzz = rail[jo], rail[jo + 1], rail[jo + 2], rail[jo + 3]
+            fresh_jac = False
+            carried = True
         while True:
             final = phase == 3
             ey_q = _RAIL_FD if phase == 1 else 0.0
@@ -944,6 +964,9 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                     qy -= dqy
                     qz -= dqz
                     nback += 1
+                    if carried:  # the carried Jacobian misled: a fresh one at the accepted point
+                        carried = False
+                        fresh_jac = True
                     continue
                 gprev = gnorm
                 nback = 0
@@ -960,6 +983,7 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
             else:
                 fyz = (fqy - fby) / _RAIL_FD
                 fzz = (fqz - fbz) / _RAIL_FD
+                carried = False
             # the step (dF/dq + K + C / h) dq = g
             cy = ky
             cz = kz
@@ -982,13 +1006,25 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
                 # current Jacobian| (Newton: quadratic); the Jacobian is kept (chord steps)
                 # while the steps shrink tenfold
                 step = abs(dqy) + abs(dqz)
-                if fresh_jac:
-                    jac_step = step
-                done = _RAIL_QUAD * step * jac_step <= _RAIL_TOL_V * hrail
+                tol = _RAIL_TOL_V * hrail
+                if carried:
+                    # chord steps with the last step's Jacobian contract linearly: the next step is
+                    # about r times this one, r = this step / the last (measured after two steps)
+                    if niter == 1:
+                        done = step <= 0.1 * tol
+                        fresh_jac = False
+                    else:
+                        r = step / last_step if last_step > 0.0 else 0.0
+                        done = r < 0.5 and step * r <= (1.0 - r) * tol
+                        fresh_jac = r > 0.1
+                else:
+                    if fresh_jac:
+                        jac_step = step
+                    done = _RAIL_QUAD * step * jac_step <= tol
+                    fresh_jac = niter > 1 and step > 0.1 * last_step
                 if not done and niter >= _DYN_ITER:
                     done = True
                     flags |= FLAG_RAIL
-                fresh_jac = niter > 1 and step > 0.1 * last_step
                 last_step = step
             else:
                 done = niter >= _QS_ITER
@@ -997,6 +1033,12 @@ def _wheelset_forces(tab, strips, ccoef, tpar, track, tds, irr, irr_s0, irr_ds, 
         if rmode > 0:
             rail[4 + 2 * side] = qy
             rail[5 + 2 * side] = qz
+            jp = _RAIL_JAC + 10 + 5 * side
+            rail[jp] = fyy
+            rail[jp + 1] = fzy
+            rail[jp + 2] = fyz
+            rail[jp + 3] = fzz
+            rail[jp + 4] = 1.0 if rmode == 1 else 0.0
             out[row, _OUT_RAIL] = qy
             out[row, _OUT_RAIL + 1] = qz
         out[row, 9] = pf - pnom
