@@ -193,3 +193,36 @@ def test_normal_force_is_continuous_at_first_contact(setup):
         assert normal(approach, onset) == normal(approach, 0.0)
     with pytest.raises(Exception, match="damping_onset_m"):
         ContactOptions(damping_onset_m=-1e-6)
+
+
+def test_the_kernels_track_frame_is_the_one_of_the_interpolated_angles():
+    # the kernel's frame takes the angles' cosines and sines from the nodes' by the angle-addition
+    # theorem (a series for small increments); reference: the trigonometric functions of the
+    # linearly interpolated heading, pitch and roll, the frame built as in the kernel's
+    # definition (t = (cos h cos p, sin h cos p, sin p), lateral and normal rolled about t)
+    from railflex.track.contact_kernel import _frame
+    from railflex.track.geometry import seed_curve
+
+    rng = np.random.default_rng(3)
+    for tr in (track_arrays(seed_curve()), track_arrays(seed_curve(radius_m=250.0), origin_s_m=30.0)):
+        tab = tr.track.copy()
+        coarse = tab.copy()  # per-node steps of 0.02-0.05 rad: the functions' branch
+        coarse[:, 3:6] += np.cumsum(rng.uniform(0.02, 0.05, size=(tab.shape[0], 3)), axis=0)
+        coarse[:, 6:12] = np.column_stack([f(coarse[:, 3 + k // 2]) for k, f in
+                                           enumerate([np.cos, np.sin] * 3)])
+        for track in (tab, coarse):
+            s_grid = np.arange(track.shape[0]) * tr.ds
+            for s in np.concatenate([rng.uniform(0, s_grid[-1], 200), [-3.0, 0.0, s_grid[-1], s_grid[-1] + 2.0]]):
+                o, t, lat, nrm = (np.zeros(3) for _ in range(4))
+                _frame(track, tr.ds, s, o, t, lat, nrm)
+                h, p, r = (np.interp(s, s_grid, track[:, k]) for k in (3, 4, 5))
+                t_ref = np.array([np.cos(h) * np.cos(p), np.sin(h) * np.cos(p), np.sin(p)])
+                l0 = np.array([-np.sin(h), np.cos(h), 0.0])
+                u0 = np.cross(t_ref, l0)
+                tol = 2e-15 * (1.0 + max(abs(h), abs(p), abs(r)))  # the reference's angle round-off
+                np.testing.assert_allclose(t, t_ref, rtol=0, atol=tol)
+                np.testing.assert_allclose(lat, np.cos(r) * l0 + np.sin(r) * u0, rtol=0, atol=tol)
+                np.testing.assert_allclose(nrm, -np.sin(r) * l0 + np.cos(r) * u0, rtol=0, atol=tol)
+                ext = min(s, 0.0) + max(s - s_grid[-1], 0.0)
+                o_ref = np.array([np.interp(s, s_grid, track[:, k]) for k in range(3)]) + ext * t_ref
+                np.testing.assert_allclose(o, o_ref, rtol=0, atol=1e-12 * (1.0 + np.abs(o_ref).max()))

@@ -375,7 +375,8 @@ class ContactOptions:
 class TrackArrays:
     """Track and irregularities sampled for the kernel (uniform grids).
 
-    track : (n, 6) columns x, y, z, heading, pitch, roll over s = s0 + k ds
+    track : (n, 12) columns x, y, z, heading, pitch, roll over s = k ds (at least 2 nodes), then
+        the cosines and sines of the three angles (cos h, sin h, cos p, sin p, cos r, sin r)
     irr : (m, 4) columns z_left, z_right, y_left, y_right over s = irr_s0 + k irr_ds
     """
 
@@ -414,7 +415,11 @@ def track_arrays(geometry, irregularities=None, *, origin_s_m: float = 0.0,
         c, sn = np.cos(h0), np.sin(h0)
         x, y = c * (x - x0) + sn * (y - y0), -sn * (x - x0) + c * (y - y0)
         z, heading = z - z0, heading - h0
-    track = np.column_stack([x, y, z, heading, np.arctan(g["grade"]), roll])
+    pitch = np.arctan(g["grade"])
+    if s.size < 2:
+        raise InputError(f"geometry: expected at least 2 grid points for the contact kernel, got {s.size}")
+    track = np.column_stack([x, y, z, heading, pitch, roll, np.cos(heading), np.sin(heading), np.cos(pitch),
+                             np.sin(pitch), np.cos(roll), np.sin(roll)])
     if irregularities is None:
         irr = np.zeros((2, 4))
         s0, dsi = 0.0, max(geometry.length_m, 1.0)

@@ -56,15 +56,45 @@ def _interp_row(arr, s0, ds, s, col):
     return (1.0 - w) * arr[i, col] + w * arr[i + 1, col]
 
 
+@numba.njit(cache=True, inline="always")
+def _turned(c0, s0, x):
+    """(cos, sin) of a0 + x from c0 = cos a0, s0 = sin a0: for |x| < 0.01 rad by the series of
+    cos x and sin x to x^6 and x^7 (remainders below 3e-21), else by the functions."""
+    if abs(x) < 0.01:
+        x2 = x * x
+        cx = 1.0 - 0.5 * x2 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0))
+        sx = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)))
+    else:
+        cx = np.cos(x)
+        sx = np.sin(x)
+    return c0 * cx - s0 * sx, s0 * cx + c0 * sx
+
+
 @numba.njit(cache=True)
 def _frame(track, ds, s, o, t, lat, nrm):
-    x = _interp_row(track, 0.0, ds, s, 0)
-    y = _interp_row(track, 0.0, ds, s, 1)
-    z = _interp_row(track, 0.0, ds, s, 2)
-    h = _interp_row(track, 0.0, ds, s, 3)
-    th = _interp_row(track, 0.0, ds, s, 4)
-    ph = _interp_row(track, 0.0, ds, s, 5)
-    ch, sh, ct, st = np.cos(h), np.sin(h), np.cos(th), np.sin(th)
+    """The track's point ``o``, tangent ``t``, lateral ``lat`` and normal ``nrm`` at arc length
+    ``s`` (:func:`railflex.track.contact.track_arrays`: x, y, z and the angles linear between
+    the nodes, the angles' cosines and sines at the nodes; clamped beyond the ends). The
+    angles' cosines and sines from the nodes' by the angle-addition theorem (:func:`_turned`:
+    no trigonometric call on a track sampled finer than 0.01 rad per node)."""
+    n = track.shape[0]
+    f = s / ds
+    if f <= 0.0:
+        i = 0
+        w = 0.0
+    elif f >= n - 1:
+        i = n - 2
+        w = 1.0
+    else:
+        i = int(f)
+        w = f - i
+    j = i + 1  # (indices, not row views: a view's reference count costs more than the row)
+    x = (1.0 - w) * track[i, 0] + w * track[j, 0]
+    y = (1.0 - w) * track[i, 1] + w * track[j, 1]
+    z = (1.0 - w) * track[i, 2] + w * track[j, 2]
+    ch, sh = _turned(track[i, 6], track[i, 7], w * (track[j, 3] - track[i, 3]))
+    ct, st = _turned(track[i, 8], track[i, 9], w * (track[j, 4] - track[i, 4]))
+    cp, sp = _turned(track[i, 10], track[i, 11], w * (track[j, 5] - track[i, 5]))
     t[0] = ch * ct
     t[1] = sh * ct
     t[2] = st
@@ -73,7 +103,6 @@ def _frame(track, ds, s, o, t, lat, nrm):
     u0x = t[1] * l0z - t[2] * l0y
     u0y = t[2] * l0x - t[0] * l0z
     u0z = t[0] * l0y - t[1] * l0x
-    cp, sp = np.cos(ph), np.sin(ph)
     lat[0] = cp * l0x + sp * u0x
     lat[1] = cp * l0y + sp * u0y
     lat[2] = cp * l0z + sp * u0z
