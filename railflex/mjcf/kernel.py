@@ -130,13 +130,21 @@ def body_states(qpos, qvel, presc, b_kind, b_qadr, b_dadr, b_presc, b_nom, X, R,
 
 
 @numba.njit(cache=True, fastmath=True)
-def point_states(qpos, qvel, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi, X, R, V, W, RL, P, PV, PR, PW):
+def point_states(qpos, qvel, vmid, presc, tab, X, R, V, W, RL, P, PV, PR, PW, PVm, PWm):
     """Attachment-point kinematics (module docstring). RL (np,3): deformed body-frame position.
+    With ``vmid`` (nv,; empty: none) also the points' velocities PVm, PWm for that second
+    velocity at the same pose (the velocity of the plain dampers, :func:`mid_velocity`; the
+    bodies' rigid velocities from ``vmid`` as :func:`body_states` takes them from ``qvel``:
+    free bodies from the velocity, prescribed ones their motion now), formed in the same
+    modal sums.
 
     Modal sums are only formed for points on the flexible body (slot 1, the car body).
     """
+    b_kind, b_dadr, b_presc, m_qadr, m_dadr = tab[0], tab[2], tab[3], tab[5], tab[6]
+    pt_body, pt_r, pt_phi, pt_psi = tab[7], tab[8], tab[9], tab[10]
     nm = m_qadr.shape[0]
     npt = pt_body.shape[0]
+    mid = vmid.shape[0] > 0
     for p in range(npt):
         b = pt_body[p]
         r0 = pt_r[p, 0]
@@ -145,28 +153,60 @@ def point_states(qpos, qvel, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi, X, R
         u0 = u1 = u2 = 0.0
         t0 = t1 = t2 = 0.0
         d0 = d1 = d2 = 0.0
+        um0 = um1 = um2 = 0.0
+        dm0 = dm1 = dm2 = 0.0
         if b == 1:
-            for k in range(nm):
-                qk = qpos[m_qadr[k]]
-                vk = qvel[m_dadr[k]]
-                f0 = pt_phi[p, 0, k]
-                f1 = pt_phi[p, 1, k]
-                f2 = pt_phi[p, 2, k]
-                g0 = pt_psi[p, 0, k]
-                g1 = pt_psi[p, 1, k]
-                g2 = pt_psi[p, 2, k]
-                r0 += f0 * qk
-                r1 += f1 * qk
-                r2 += f2 * qk
-                u0 += f0 * vk
-                u1 += f1 * vk
-                u2 += f2 * vk
-                t0 += g0 * qk
-                t1 += g1 * qk
-                t2 += g2 * qk
-                d0 += g0 * vk
-                d1 += g1 * vk
-                d2 += g2 * vk
+            if mid:
+                for k in range(nm):
+                    qk = qpos[m_qadr[k]]
+                    vk = qvel[m_dadr[k]]
+                    wk = vmid[m_dadr[k]]
+                    f0 = pt_phi[p, 0, k]
+                    f1 = pt_phi[p, 1, k]
+                    f2 = pt_phi[p, 2, k]
+                    g0 = pt_psi[p, 0, k]
+                    g1 = pt_psi[p, 1, k]
+                    g2 = pt_psi[p, 2, k]
+                    r0 += f0 * qk
+                    r1 += f1 * qk
+                    r2 += f2 * qk
+                    u0 += f0 * vk
+                    u1 += f1 * vk
+                    u2 += f2 * vk
+                    t0 += g0 * qk
+                    t1 += g1 * qk
+                    t2 += g2 * qk
+                    d0 += g0 * vk
+                    d1 += g1 * vk
+                    d2 += g2 * vk
+                    um0 += f0 * wk
+                    um1 += f1 * wk
+                    um2 += f2 * wk
+                    dm0 += g0 * wk
+                    dm1 += g1 * wk
+                    dm2 += g2 * wk
+            else:
+                for k in range(nm):
+                    qk = qpos[m_qadr[k]]
+                    vk = qvel[m_dadr[k]]
+                    f0 = pt_phi[p, 0, k]
+                    f1 = pt_phi[p, 1, k]
+                    f2 = pt_phi[p, 2, k]
+                    g0 = pt_psi[p, 0, k]
+                    g1 = pt_psi[p, 1, k]
+                    g2 = pt_psi[p, 2, k]
+                    r0 += f0 * qk
+                    r1 += f1 * qk
+                    r2 += f2 * qk
+                    u0 += f0 * vk
+                    u1 += f1 * vk
+                    u2 += f2 * vk
+                    t0 += g0 * qk
+                    t1 += g1 * qk
+                    t2 += g2 * qk
+                    d0 += g0 * vk
+                    d1 += g1 * vk
+                    d2 += g2 * vk
         RL[p, 0] = r0
         RL[p, 1] = r1
         RL[p, 2] = r2
@@ -190,74 +230,40 @@ def point_states(qpos, qvel, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi, X, R
         PV[p, 0] += w1 * rw2 - w2 * rw1
         PV[p, 1] += w2 * rw0 - w0 * rw2
         PV[p, 2] += w0 * rw1 - w1 * rw0
+        if not mid:
+            continue
+        # the body's rigid velocity at vmid
+        kind = b_kind[b]
+        v0 = v1 = v2 = 0.0
+        w0 = w1 = w2 = 0.0
+        if kind == 1:
+            d = b_dadr[b]
+            v0 = vmid[d]
+            v1 = vmid[d + 1]
+            v2 = vmid[d + 2]
+            o0 = vmid[d + 3]
+            o1 = vmid[d + 4]
+            o2 = vmid[d + 5]
+            w0 = R[b, 0, 0] * o0 + R[b, 0, 1] * o1 + R[b, 0, 2] * o2
+            w1 = R[b, 1, 0] * o0 + R[b, 1, 1] * o1 + R[b, 1, 2] * o2
+            w2 = R[b, 2, 0] * o0 + R[b, 2, 1] * o1 + R[b, 2, 2] * o2
+        elif kind != 0:  # prescribed: the motion at the step's time, as body_states
+            q = b_presc[b]
+            v1 = presc[q, 3]
+            v2 = presc[q, 4]
+            w0 = presc[q, 5]
+        PVm[p, 0] = v0 + R[b, 0, 0] * um0 + R[b, 0, 1] * um1 + R[b, 0, 2] * um2 + w1 * rw2 - w2 * rw1
+        PVm[p, 1] = v1 + R[b, 1, 0] * um0 + R[b, 1, 1] * um1 + R[b, 1, 2] * um2 + w2 * rw0 - w0 * rw2
+        PVm[p, 2] = v2 + R[b, 2, 0] * um0 + R[b, 2, 1] * um1 + R[b, 2, 2] * um2 + w0 * rw1 - w1 * rw0
+        PWm[p, 0] = w0 + R[b, 0, 0] * dm0 + R[b, 0, 1] * dm1 + R[b, 0, 2] * dm2
+        PWm[p, 1] = w1 + R[b, 1, 0] * dm0 + R[b, 1, 1] * dm1 + R[b, 1, 2] * dm2
+        PWm[p, 2] = w2 + R[b, 2, 0] * dm0 + R[b, 2, 1] * dm1 + R[b, 2, 2] * dm2
 
 
 @numba.njit(cache=True, inline="always")
 def _damped_bushing(bu_d, bu_dr, e):
     return (bu_d[e, 0] != 0.0 or bu_d[e, 1] != 0.0 or bu_d[e, 2] != 0.0 or bu_dr[e, 0] != 0.0
             or bu_dr[e, 1] != 0.0 or bu_dr[e, 2] != 0.0)
-
-
-@numba.njit(cache=True, fastmath=True)
-def point_velocities(qvel, presc, tab, R, P, X, PVm, PWm):
-    """The points' velocities PVm, PWm (np, 3) for the velocity ``qvel`` at the pose of the last
-    :func:`body_states` / :func:`point_states` (R, P, X) -- the velocity part of those two, for
-    a second velocity at the same pose -- at the points of the damped bushings and links, the
-    elements that read them (``element_forces``); the other rows are left alone."""
-    b_kind, b_dadr, b_presc, m_dadr, pt_body, pt_phi, pt_psi = tab[0], tab[2], tab[3], tab[6], tab[7], tab[9], tab[10]
-    bu_a, bu_b, bu_d, bu_dr, li_a, li_b, li_d = tab[11], tab[12], tab[15], tab[17], tab[20], tab[21], tab[23]
-    nbu = bu_a.shape[0]
-    nm = m_dadr.shape[0]
-    for j in range(2 * (nbu + li_a.shape[0])):
-        e = j // 2
-        if e < nbu:
-            if not _damped_bushing(bu_d, bu_dr, e):
-                continue
-            p = bu_a[e] if j % 2 == 0 else bu_b[e]
-        else:
-            if li_d[e - nbu] == 0.0:
-                continue
-            p = li_a[e - nbu] if j % 2 == 0 else li_b[e - nbu]
-        b = pt_body[p]
-        k = b_kind[b]
-        v0 = v1 = v2 = 0.0
-        w0 = w1 = w2 = 0.0
-        if k == 1:
-            d = b_dadr[b]
-            v0 = qvel[d]
-            v1 = qvel[d + 1]
-            v2 = qvel[d + 2]
-            o0 = qvel[d + 3]
-            o1 = qvel[d + 4]
-            o2 = qvel[d + 5]
-            w0 = R[b, 0, 0] * o0 + R[b, 0, 1] * o1 + R[b, 0, 2] * o2
-            w1 = R[b, 1, 0] * o0 + R[b, 1, 1] * o1 + R[b, 1, 2] * o2
-            w2 = R[b, 2, 0] * o0 + R[b, 2, 1] * o1 + R[b, 2, 2] * o2
-        elif k != 0:  # prescribed: the motion at the step's time, as body_states
-            q = b_presc[b]
-            v1 = presc[q, 3]
-            v2 = presc[q, 4]
-            w0 = presc[q, 5]
-        u0 = u1 = u2 = 0.0
-        d0 = d1 = d2 = 0.0
-        if b == 1:
-            for m in range(nm):
-                vk = qvel[m_dadr[m]]
-                u0 += pt_phi[p, 0, m] * vk
-                u1 += pt_phi[p, 1, m] * vk
-                u2 += pt_phi[p, 2, m] * vk
-                d0 += pt_psi[p, 0, m] * vk
-                d1 += pt_psi[p, 1, m] * vk
-                d2 += pt_psi[p, 2, m] * vk
-        rw0 = P[p, 0] - X[b, 0]
-        rw1 = P[p, 1] - X[b, 1]
-        rw2 = P[p, 2] - X[b, 2]
-        PVm[p, 0] = v0 + R[b, 0, 0] * u0 + R[b, 0, 1] * u1 + R[b, 0, 2] * u2 + w1 * rw2 - w2 * rw1
-        PVm[p, 1] = v1 + R[b, 1, 0] * u0 + R[b, 1, 1] * u1 + R[b, 1, 2] * u2 + w2 * rw0 - w0 * rw2
-        PVm[p, 2] = v2 + R[b, 2, 0] * u0 + R[b, 2, 1] * u1 + R[b, 2, 2] * u2 + w0 * rw1 - w1 * rw0
-        PWm[p, 0] = w0 + R[b, 0, 0] * d0 + R[b, 0, 1] * d1 + R[b, 0, 2] * d2
-        PWm[p, 1] = w1 + R[b, 1, 0] * d0 + R[b, 1, 1] * d1 + R[b, 1, 2] * d2
-        PWm[p, 2] = w2 + R[b, 2, 0] * d0 + R[b, 2, 1] * d1 + R[b, 2, 2] * d2
 
 
 @numba.njit(cache=True, inline="always")
@@ -292,7 +298,7 @@ def element_forces(tab, P, PV, PR, PW, PVm, PWm, mid, aux, FP, LP, aux_rate, out
     and moments (accumulated), aux_rate (nse,) series-element state rates, out: recorded
     element outputs (bushing force on b in its frame (3 each), link tension, series force,
     bump-stop force, anti-roll-bar link force). With ``mid`` the damped bushings and links take
-    the point velocities PVm, PWm (:func:`mid_velocity`, :func:`point_velocities`), everything
+    the point velocities PVm, PWm (:func:`mid_velocity`, :func:`point_states`), everything
     else PV, PW."""
     (b_kind, b_qadr, b_dadr, b_presc, b_nom, m_qadr, m_dadr, pt_body, pt_r, pt_phi, pt_psi,
      bu_a, bu_b, bu_E, bu_k, bu_d, bu_kr, bu_dr, bu_F0, bu_d0,
@@ -493,10 +499,8 @@ def compute_forces(tab, qpos, qvel, vmid, aux, presc, pforce, qfrc, aux_rate, ou
     """
     X, R, V, W, RL, P, PV, PR, PW, FP, LP, S3, V3, PVm, PWm = work
     body_states(qpos, qvel, presc, tab[0], tab[1], tab[2], tab[3], tab[4], X, R, V, W)
-    point_states(qpos, qvel, tab[5], tab[6], tab[7], tab[8], tab[9], tab[10], X, R, V, W, RL, P, PV, PR, PW)
+    point_states(qpos, qvel, vmid, presc, tab, X, R, V, W, RL, P, PV, PR, PW, PVm, PWm)
     mid = vmid.shape[0] > 0
-    if mid:
-        point_velocities(vmid, presc, tab, R, P, X, PVm, PWm)
     FP[:, :] = 0.0
     LP[:, :] = 0.0
     pf_pt = tab[44]
