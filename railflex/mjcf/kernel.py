@@ -156,6 +156,8 @@ def point_states(qpos, qvel, vmid, presc, tab, X, R, V, W, RL, P, PV, PR, PW, PV
         um0 = um1 = um2 = 0.0
         dm0 = dm1 = dm2 = 0.0
         if b == 1:
+            # two loops, not one over an alias of qvel when there is no mid velocity: measured,
+            # the one loop made compute_forces of the beam vehicle 15 % slower (5.6 against 4.8 us)
             if mid:
                 for k in range(nm):
                     qk = qpos[m_qadr[k]]
