@@ -311,3 +311,36 @@ def test_stroke_limit_without_output_lowpass_is_a_gate():
     expected = -fb.K[0] @ np.concatenate([beyond[:2], -qd[:2]])
     assert expected < 0 and u_back == pytest.approx(np.clip(expected, -1000.0, 1000.0), rel=1e-12)
 
+
+
+@pytest.mark.parametrize("observer_kind", ["luenberger", "lq"])
+def test_the_sampled_observer_is_placed_once_per_design_and_period(lqr_design, observer_kind, monkeypatch):
+    # the runtime controllers of one observer share its sampled gains (placed once per period);
+    # the gains are those of placing them afresh, and an array changed in place is placed anew
+    import railflex.control.runtime as rt
+
+    body, m, fb, ob = lqr_design
+    ob = ob if observer_kind == "luenberger" else lq_observer(m, [0, 1, 2])
+    ob = replace(ob, C=ob.C.copy())  # a fresh cache, and its own C (changed below)
+    calls = []
+    for name in ("place_poles_robust", "_discrete_process_covariance"):
+        real = getattr(rt, name)
+        monkeypatch.setattr(rt, name, lambda *a, _real=real: calls.append(1) or _real(*a))
+    first = runtime_controller(body, fb, ob)
+    second = runtime_controller(body, fb, ob)
+    assert len(calls) == 1
+    for name in ("Ad", "Bd", "L_pred", "M_cur"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(second, name))
+        assert getattr(first, name) is not getattr(second, name)  # copies: the cache stays intact
+    # the discrete observer's poles are the continuous design's mapped by exp(p dt)
+    z = np.sort_complex(np.linalg.eigvals(second.Ad - second.L_pred @ ob.C))
+    if observer_kind == "luenberger":
+        np.testing.assert_allclose(z, np.sort_complex(np.exp(ob.poles * second.dt)), rtol=1e-9)
+    other = runtime_controller(body, fb, ob, dt=5e-4)  # another period: placed for it
+    assert len(calls) == 2 and not np.allclose(other.Ad, first.Ad)
+    first.L_pred[:] = 0.0  # the controller's own copy
+    np.testing.assert_array_equal(runtime_controller(body, fb, ob).L_pred, second.L_pred)
+    assert len(calls) == 2
+    ob.C[0, 0] *= 1.5  # an observer array changed in place: a new entry
+    changed = runtime_controller(body, fb, ob)
+    assert len(calls) == 3 and not np.allclose(changed.L_pred, second.L_pred)

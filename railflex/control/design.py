@@ -18,7 +18,7 @@ sensors with the reduced C (seed 9.2.4, 9.3.4: "Beobachter reduzierter Ordnung")
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import warnings
 
@@ -69,6 +69,11 @@ class Observer:
     poles : eig(A - L C) (2r,); method : "luenberger" or "lq"; P : filter Riccati solution
     for "lq" (else None); process_covariance G Q G^T and sensor_covariance R of the LQ
     design (the runtime uses them for the sampled Kalman gain).
+
+    ``sampled``: the runtime's sampled forms of this observer by controller period and a digest
+    of the arrays they are made of (:func:`railflex.control.runtime.sampled_observer`): the
+    runtime controllers of one design (every case, plant variant and track seed of a study)
+    place the discrete poles once; placing them took 0.35 s per controller on the beam vehicle.
     """
 
     A: np.ndarray
@@ -82,6 +87,7 @@ class Observer:
     P: np.ndarray | None = None
     process_covariance: np.ndarray | None = None  # G Q G^T (2r, 2r), "lq" only
     sensor_covariance: np.ndarray | None = None  # R (s, s), "lq" only
+    sampled: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
 
 def residual_feedthrough(model: ModalModel, modes: Sequence[int]) -> np.ndarray:

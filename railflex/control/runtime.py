@@ -62,6 +62,7 @@ robustness) rather than only its poles. The estimate is corrected with the curre
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -82,6 +83,7 @@ __all__ = [
     "stuck_fault",
     "dead_fault",
     "zoh_discretise",
+    "sampled_observer",
     "RuntimeController",
     "runtime_controller",
     "StateSpaceController",
@@ -258,19 +260,7 @@ class RuntimeController:
         self.a_lp = None if lowpass_hz is None else float(np.exp(-2 * np.pi * lowpass_hz * self.dt))
         self.a_hp = None if highpass_hz is None else float(np.exp(-2 * np.pi * highpass_hz * self.dt))
         if observer is not None:
-            self.Ad, self.Bd = zoh_discretise(observer.A, observer.B, self.dt)
-            if observer.method == "lq" and observer.process_covariance is not None:
-                # sampled Kalman filter of the same noise model: Qd ~ G Q G^T dt, Rd = R / dt
-                Qd = _discrete_process_covariance(observer.A, observer.process_covariance, self.dt)
-                Rd = observer.sensor_covariance / self.dt
-                P = sla.solve_discrete_are(self.Ad.T, observer.C.T, Qd, Rd)
-                S = observer.C @ P @ observer.C.T + Rd
-                self.M_cur = np.linalg.solve(S.T, (P @ observer.C.T).T).T
-                self.L_pred = self.Ad @ self.M_cur
-            else:
-                z = np.exp(np.asarray(observer.poles) * self.dt)
-                self.L_pred = place_poles_robust(self.Ad.T, observer.C.T, z).T
-                self.M_cur = np.linalg.solve(self.Ad, self.L_pred)
+            self.Ad, self.Bd, self.L_pred, self.M_cur = sampled_observer(observer, self.dt)
             self.C_o = np.array(observer.C, dtype=float)
             self.D_o = np.array(observer.D, dtype=float)
         else:
@@ -482,6 +472,36 @@ def stroke_gate(gate: np.ndarray, u: np.ndarray, stroke: np.ndarray, max_stroke:
         return gate * u
     gate[:] = np.where(where, new, 1.0)
     return np.where(where, gate * u, u)
+
+
+def sampled_observer(observer: Observer, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(Ad, Bd, L_pred, M_cur): the observer's design model discretised for ZOH inputs and its
+    predictor and current-estimator gains at the period ``dt`` (module docstring), copies.
+    Kept in ``observer.sampled`` by ``dt`` and a digest of every array they are made of (an
+    array changed in place is a new entry)."""
+    arrays = (observer.A, observer.B, observer.C, observer.poles, observer.process_covariance,
+              observer.sensor_covariance)
+    digest = hashlib.blake2b(digest_size=16)
+    for a in arrays:
+        digest.update(b"-" if a is None else np.ascontiguousarray(a).tobytes() + repr(np.shape(a)).encode())
+    key = (float(dt), observer.method, digest.digest())
+    hit = observer.sampled.get(key)
+    if hit is None:
+        Ad, Bd = zoh_discretise(observer.A, observer.B, dt)
+        if observer.method == "lq" and observer.process_covariance is not None:
+            # sampled Kalman filter of the same noise model: Qd ~ G Q G^T dt, Rd = R / dt
+            Qd = _discrete_process_covariance(observer.A, observer.process_covariance, dt)
+            Rd = observer.sensor_covariance / dt
+            P = sla.solve_discrete_are(Ad.T, observer.C.T, Qd, Rd)
+            S = observer.C @ P @ observer.C.T + Rd
+            M_cur = np.linalg.solve(S.T, (P @ observer.C.T).T).T
+            L_pred = Ad @ M_cur
+        else:
+            z = np.exp(np.asarray(observer.poles) * dt)
+            L_pred = place_poles_robust(Ad.T, observer.C.T, z).T
+            M_cur = np.linalg.solve(Ad, L_pred)
+        hit = observer.sampled[key] = (Ad, Bd, L_pred, M_cur)
+    return tuple(np.array(a, dtype=float) for a in hit)  # type: ignore[return-value]
 
 
 def _discrete_process_covariance(A: np.ndarray, Qc: np.ndarray, dt: float) -> np.ndarray:
