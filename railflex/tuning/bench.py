@@ -80,7 +80,13 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   metrics read: ``run_chunked(filtered=...)``, ``finish_case(metrics_only=True)``; the FIR
   decimation of every channel and the whole series had been a sixth of an evaluation):
   ``metro_vehicle_kinematic`` 55-57x -> 66.6x reference, 63.4x native (one bench run; a
-  cProfile of the 6 s evaluation: run loop 78 of 90 ms).
+  cProfile of the 6 s evaluation: run loop 78 of 90 ms). The flexible track's rail balance
+  with the last step's Jacobian (:mod:`railflex.track.contact`: 5.4 -> 3.7 evaluations of a
+  wheel's patches per step), the track frame without trigonometric calls (one ``_frame``
+  161 -> 106 ns, in one process, alternating) and the dampers' mid-step point velocities in
+  the kinematics' modal sums (beam ``compute_forces`` 5.6 -> 4.8 us); the first alone: metro
+  on the contact, native, 41.5-45.6x -> 49.5-49.8x (interleaved, ``mj_step`` 4.8-5.6 us). A
+  bench run in a slow hour (``mj_step`` 7-10 us) gave beam 57x and the contact 27x.
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
   cost per step in the batch vs one run, and the load average). Measured 0.91-0.99 at load
