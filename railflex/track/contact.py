@@ -189,7 +189,7 @@ steps, one evaluation of the wheel's patches each) while they contract tenfold, 
 step predicted from the measured contraction of the last two (r |dq| / (1 - r), r = |dq| /
 |dq_before|); else a Jacobian by differences at the current q (two more evaluations), kept
 while its Newton steps shrink tenfold, the next step predicted from Newton's quadratic rate;
-a step that raises the residual is halved and the Jacobian taken afresh. Measured on
+a step that raises the residual is halved (a carried Jacobian then taken afresh). Measured on
 metro-curve, track seeds 1-4, 14 s: 3.7 evaluations of a wheel's patches per step at 1 ms
 (a fresh Jacobian in 5 % of the steps), against 5.4 with a Jacobian by differences in every
 step and one on rigid rails; 3.0 at 0.125 ms. A Jacobian simply kept from step to step
