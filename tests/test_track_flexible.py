@@ -169,10 +169,12 @@ def test_an_evaluation_at_the_same_time_does_not_move_the_rail_twice(table):
     assert not np.array_equal(flexible._hidden, hidden)
 
 
-def test_the_rail_balance_holds_whatever_jacobian_the_last_step_left(table):
+@pytest.mark.parametrize("law", [{}, {"saturation": "fastsim"}, {"method": "strip"}])
+def test_the_rail_balance_holds_whatever_jacobian_the_last_step_left(table, law):
     # the rails' Newton steps start with the last step's Jacobian (chord steps) and take one by
     # differences when the steps do not contract tenfold: a carried Jacobian off by a factor of
-    # three, or zero, must end at the same balance as a fresh one. Reference: the balance
+    # three, or zero, must end at the same balance as a fresh one, for each creep force law
+    # (Polach, FASTSIM, the strip method's non-elliptic patches). Reference: the balance
     # itself, -F_wheel - K q - C q' = 0 with q' by BDF2, from the outputs (the wheel's forces
     # along the rail's axes) and the committed rail state
     import mujoco
@@ -181,7 +183,7 @@ def test_the_rail_balance_holds_whatever_jacobian_the_last_step_left(table):
 
     ky, cy, kz, cz, dt = 4.0e7, 1.0e5, 1.0e8, 1.5e5, 1e-3
     flexible = _contact(table, track="flexible", rail_lateral_stiffness=ky, rail_lateral_damping=cy,
-                        rail_vertical_stiffness=kz, rail_vertical_damping=cz)
+                        rail_vertical_stiffness=kz, rail_vertical_damping=cz, **law)
     rig = free_wheelset_rig(flexible.geometry, s0=5.0, speed=15.0, radius=0.46, contact=flexible, dt=dt,
                             lateral0=2e-3, yaw0=2e-3)
     data = rig.new_data()
