@@ -117,3 +117,8 @@ def test_bench_json_keys(capsys):
     for key in ("beam_vehicle_rtf", "metro_vehicle_rtf", "fe_pipeline_s"):
         assert isinstance(out[key], float) and out[key] > 0
     assert "sweep_speedup_2_workers" in out and out["exudyn_speed_ratio"] is None
+    nat = out["details"]["native_step"]["beam_vehicle"]
+    assert nat["native_step_over_mujoco"] == pytest.approx(nat["native_us_per_step"] / nat["mujoco_us_per_step"])
+    roll = out["details"]["rollout"]
+    assert roll["speedup_over_plain_mujoco"] == pytest.approx(roll["speedup_2_threads"]
+                                                              / roll["plain_mujoco_speedup_2_threads"])

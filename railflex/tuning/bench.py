@@ -57,7 +57,9 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   called alone in a compiled loop, per call and per step; ``..._by_difference``: controlled
   minus passive run, within the noise) and recording -- the
   native engine with the reference loop's recording, :class:`~railflex.mjcf.native_run.NativeRun`,
-  minus the bare native step; the same for the
+  minus the bare native step; ``native_step_over_mujoco``: the native step's cost in plain
+  ``mj_step``s of the same model, a figure of the code that the machine's speed (which on a
+  shared machine changes twofold within the hour) cancels from; the same for the
   controlled metro vehicle on the wheel-rail contact). Measured (3 quick runs, shared 2-core
   machine): beam 96-103x native vs 69-76x reference; metro on the contact 27-31x vs 21-24x.
   Another day on the same machine, whose plain ``mj_step`` of the beam vehicle then took
@@ -89,7 +91,9 @@ Python once per period, beam 4.7-7.3x, metro 2.9-3.4x); the rest of the step is 
   bench run in a slow hour (``mj_step`` 7-10 us) gave beam 57x and the contact 27x.
 - ``rollout_speedup_2_threads``: wall time of 8 (quick) / 32 closed-loop beam vehicles through
   ``mujoco.rollout`` on 1 thread over 2 threads (``details["rollout"]``, with the per-vehicle
-  cost per step in the batch vs one run, and the load average). Measured 0.91-0.99 at load
+  cost per step in the batch vs one run, the load average, and ``speedup_over_plain_mujoco``:
+  the speed-up over plain MuJoCo's own on the same batch, interleaved -- what the host's second
+  core gives MuJoCo itself, which a shared machine decides). Measured 0.91-0.99 at load
   averages 4-11 on the 2 shared cores (no free second core; plain MuJoCo rollouts of a
   30-body model did not scale there either); per vehicle-step 10.2-10.8 us in the batch vs
   9.9-10.3 us for a single run. At load average ~1: 1.50-1.73 (8 vehicles), 1.68-1.79 (32;
@@ -403,6 +407,7 @@ def _native_vs_reference(sim, inputs, controller, every, duration: float) -> dic
     ctl_us = None if call_us is None else call_us / max(1, int(round(ctl_dt / dt)))
     return {"reference_rtf": dt / ref * 1e6, "native_step_rtf": dt / nat * 1e6, "reference_us_per_step": ref,
             "native_us_per_step": nat, "native_passive_us_per_step": pas, "mujoco_us_per_step": mj_us,
+            "native_step_over_mujoco": nat / mj_us,
             "forces_us_per_step": pas - mj_us, "controller_us_per_step": ctl_us,
             "controller_us_per_call": call_us, "controller_us_per_step_by_difference": nat - pas,
             "native_recorded_us_per_step": rec, "recording_us_per_step": rec - nat,
@@ -471,6 +476,7 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
     return {"n_batch": n_batch, "steps": n, "wall_1_thread_s": min(wall[1]), "wall_2_threads_s": min(wall[2]),
             "speedup_2_threads": min(wall[1]) / min(wall[2]),
             "plain_mujoco_speedup_2_threads": min(plain_wall[1]) / min(plain_wall[2]),
+            "speedup_over_plain_mujoco": (min(wall[1]) / min(wall[2])) / (min(plain_wall[1]) / min(plain_wall[2])),
             "batch_us_per_vehicle_step": per_vehicle,
             "single_run_us_per_step": min(single) / n * 1e6, "load_avg": list(os.getloadavg())}
 
