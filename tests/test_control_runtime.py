@@ -8,6 +8,7 @@ import pytest
 import scipy.linalg as sla
 
 from railflex.constants import STROKE_GATE_HZ
+from railflex.errors import InputError
 from railflex.control.beams import clamped_beam_body
 from railflex.control.design import lq_observer, lqr_feedback, luenberger_observer, place_damping
 from railflex.actuators.piezo import PatchActuator, PatchSensor, PiezoPatch, StackActuator, StackSensor, elongation_row
@@ -344,3 +345,6 @@ def test_the_sampled_observer_is_placed_once_per_design_and_period(lqr_design, o
     ob.C[0, 0] *= 1.5  # an observer array changed in place: a new entry
     changed = runtime_controller(body, fb, ob)
     assert len(calls) == 3 and not np.allclose(changed.L_pred, second.L_pred)
+    for dt in (0.0, -1e-3, float("nan")):
+        with pytest.raises(InputError, match="dt"):
+            rt.sampled_observer(ob, dt)

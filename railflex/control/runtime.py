@@ -479,6 +479,8 @@ def sampled_observer(observer: Observer, dt: float) -> tuple[np.ndarray, np.ndar
     predictor and current-estimator gains at the period ``dt`` (module docstring), copies.
     Kept in ``observer.sampled`` by ``dt`` and a digest of every array they are made of (an
     array changed in place is a new entry)."""
+    if not dt > 0:
+        raise InputError(f"dt: expected > 0 s, got {dt}")
     arrays = (observer.A, observer.B, observer.C, observer.poles, observer.process_covariance,
               observer.sensor_covariance)
     digest = hashlib.blake2b(digest_size=16)

@@ -156,8 +156,10 @@ def point_states(qpos, qvel, vmid, presc, tab, X, R, V, W, RL, P, PV, PR, PW, PV
         um0 = um1 = um2 = 0.0
         dm0 = dm1 = dm2 = 0.0
         if b == 1:
-            # two loops, not one over an alias of qvel when there is no mid velocity: measured,
-            # the one loop made compute_forces of the beam vehicle 15 % slower (5.6 against 4.8 us)
+            # two loops, not one (measured, compute_forces in one process, old and new alternating):
+            # one loop over an alias of qvel when there is no mid velocity, 15 % slower on the beam
+            # vehicle (5.6 against 4.8 us); one loop with the caller passing qvel as the second
+            # velocity (two call sites), 8 % slower (beam 5.5 against 5.1 us, metro 5.8 against 5.4)
             if mid:
                 for k in range(nm):
                     qk = qpos[m_qadr[k]]

@@ -199,7 +199,8 @@ differences of air-spring forces 2e-5). A step whose balance did not converge se
 normal damping's jump at first contact (item 6 above): a patch that came in with d_n v_n had no
 balance, and Newton's steps halved towards the jump for 31-63 passes. With the damping's onset,
 metro-curve at 1 ms, 14 s, track seeds 1-4: 31 / 35 / 12 / 17 unconverged wheel samples of
-112,000 -> 1 / 1 / 0 / 1 (the rest: a flange-only contact at 36 deg, not looked into). Continuous-time
+112,000 -> 1 / 1 / 0 / 1 (a flange-only contact at 36 deg), and 0 / 0 / 0 / 0 with the carried
+Jacobian. Continuous-time
 evaluations (static equilibrium, linearisation) and direct kernel calls deflect the rails
 quasi-statically (C = 0, the rail at rest under d_n); so does the first step of a run.
 The defaults -- vertical 100 MN/m and 150 kN s/m, lateral 40 MN/m and 100 kN s/m per rail
@@ -375,7 +376,8 @@ class ContactOptions:
 class TrackArrays:
     """Track and irregularities sampled for the kernel (uniform grids).
 
-    track : (n, 12) columns x, y, z, heading, pitch, roll over s = k ds (at least 2 nodes), then
+    track : (n, 12) columns x, y, z, heading, pitch, roll over s = k ds (n >= 2: a track geometry
+        samples both ends of its positive length), then
         the cosines and sines of the three angles (cos h, sin h, cos p, sin p, cos r, sin r)
     irr : (m, 4) columns z_left, z_right, y_left, y_right over s = irr_s0 + k irr_ds
     """
@@ -416,8 +418,6 @@ def track_arrays(geometry, irregularities=None, *, origin_s_m: float = 0.0,
         x, y = c * (x - x0) + sn * (y - y0), -sn * (x - x0) + c * (y - y0)
         z, heading = z - z0, heading - h0
     pitch = np.arctan(g["grade"])
-    if s.size < 2:
-        raise InputError(f"geometry: expected at least 2 grid points for the contact kernel, got {s.size}")
     track = np.column_stack([x, y, z, heading, pitch, roll, np.cos(heading), np.sin(heading), np.cos(pitch),
                              np.sin(pitch), np.cos(roll), np.sin(roll)])
     if irregularities is None:

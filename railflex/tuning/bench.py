@@ -473,10 +473,10 @@ def rollout_bench(n_batch: int = 8, duration: float = 1.0) -> dict:
         _, c, _ = _cpu(step_native, nm, d, n, record_every=1)
         single.append(c)
     per_vehicle = min(cpu1) / n_batch / n * 1e6
+    speedup, plain_speedup = min(wall[1]) / min(wall[2]), min(plain_wall[1]) / min(plain_wall[2])
     return {"n_batch": n_batch, "steps": n, "wall_1_thread_s": min(wall[1]), "wall_2_threads_s": min(wall[2]),
-            "speedup_2_threads": min(wall[1]) / min(wall[2]),
-            "plain_mujoco_speedup_2_threads": min(plain_wall[1]) / min(plain_wall[2]),
-            "speedup_over_plain_mujoco": (min(wall[1]) / min(wall[2])) / (min(plain_wall[1]) / min(plain_wall[2])),
+            "speedup_2_threads": speedup, "plain_mujoco_speedup_2_threads": plain_speedup,
+            "speedup_over_plain_mujoco": speedup / plain_speedup,
             "batch_us_per_vehicle_step": per_vehicle,
             "single_run_us_per_step": min(single) / n * 1e6, "load_avg": list(os.getloadavg())}
 
